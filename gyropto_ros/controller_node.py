@@ -1,0 +1,19 @@
+"""controller_node: skeleton (foundation). Replaced by the controller node issue."""
+
+from rclpy.node import Node
+
+from gyropto_ros.io.contract import NAMESPACE
+from gyropto_ros.io.node_support import run_node
+
+
+class ControllerNode(Node):
+    def __init__(self):
+        super().__init__("controller_node", namespace=NAMESPACE)
+
+
+def main(args=None):
+    return run_node(ControllerNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,74 @@
+#!/usr/bin/env bash
+# One entry point: set up (venv, requirements, colcon build) and run a job.
+#   ./run.sh demo [args]   closed-loop sea-state run (wave, sim, controller), summary and plots
+#   ./run.sh test [args]   the test suite (what CI runs)
+#   ./run.sh setup         only set up
+#   ./run.sh shell         a shell with the environment sourced
+#   ./run.sh gyropto ...   the batch command line (reproduce, evaluate, analyze, ...)
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+cd "$root"
+stamps="$root/.stamps"
+mkdir -p "$stamps"
+
+pick_python() {
+  for p in python3.11 python3; do
+    if command -v "$p" >/dev/null 2>&1 && "$p" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 11))'; then
+      echo "$p"; return 0
+    fi
+  done
+  echo "run.sh: Python 3.11 is required (the ROS 2 Jazzy wheels are built for it)" >&2
+  return 1
+}
+
+setup() {
+  if [ ! -x .venv/bin/python ]; then
+    py="$(pick_python)"
+    echo "[setup] creating .venv with $py"
+    "$py" -m venv .venv || { echo "run.sh: venv failed; on Debian: apt-get install python3-venv" >&2; exit 1; }
+    rm -f "$stamps/requirements"
+  fi
+  # shellcheck disable=SC1091
+  source .venv/bin/activate
+  if [ ! -f "$stamps/requirements" ] || [ requirements.txt -nt "$stamps/requirements" ]; then
+    echo "[setup] installing requirements.txt"
+    python -m pip install -q --upgrade pip
+    python -m pip install -q -r requirements.txt
+    touch "$stamps/requirements"
+  fi
+  export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+  # Rebuild only when a packaged file changed since the last build.
+  if [ ! -f "$stamps/build" ] || [ ! -f install/setup.bash ] || \
+     [ -n "$(find package.xml setup.py setup.cfg resource gyropto_ros config launch -newer "$stamps/build" -type f 2>/dev/null | head -n 1)" ]; then
+    echo "[setup] colcon build"
+    colcon build --packages-select gyropto_ros --event-handlers console_cohesion- >log/colcon_build.txt 2>&1 \
+      || { mkdir -p log; cat log/colcon_build.txt >&2; echo "run.sh: colcon build failed" >&2; exit 1; }
+    touch "$stamps/build"
+  fi
+  # setup.bash reads unset variables: relax -u while sourcing it.
+  set +u
+  # shellcheck disable=SC1091
+  source install/setup.bash
+  set -u
+}
+
+cmd="${1:-help}"
+shift || true
+mkdir -p log
+case "$cmd" in
+  setup) setup ;;
+  demo) setup; exec gyropto demo "$@" ;;
+  test)
+    setup
+    # pytest exits 5 when it collected nothing: that is a failure here, never a pass.
+    set +e
+    python -m pytest "$@"
+    rc=$?
+    set -e
+    if [ "$rc" -eq 5 ]; then echo "run.sh: pytest collected no tests" >&2; exit 1; fi
+    exit "$rc"
+    ;;
+  gyropto) setup; exec gyropto "$@" ;;
+  shell) setup; exec bash -i ;;
+  *) sed -n '2,8p' "$0"; [ "$cmd" = help ] || exit 2 ;;
+esac

@@ -1,0 +1,27 @@
+"""Test-wide set-up: DDS isolated per run (localhost only, a random domain), fixtures for ROS tests."""
+
+import os
+import random
+import sys
+from pathlib import Path
+
+import pytest
+
+# Before anything imports rclpy: this run's processes see only each other.
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 100)))
+os.environ.setdefault("PYTHONUNBUFFERED", "1")
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+
+@pytest.fixture
+def ros_context():
+    """An rclpy context of its own for a test that makes nodes in the test process."""
+    import rclpy
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    yield context
+    if context.ok():
+        rclpy.shutdown(context=context)
