@@ -25,6 +25,8 @@ setup(
             "sim_node = gyropto_ros.sim_node:main",
             "controller_node = gyropto_ros.controller_node:main",
             "wave_node = gyropto_ros.wave_node:main",
+            "bag_record = gyropto_ros.bag_record:main",
+            "bag_play = gyropto_ros.bag_play:main",
             "gyropto = gyropto_ros.cli:main",
         ],
     },

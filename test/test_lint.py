@@ -10,6 +10,6 @@ ROOT = Path(__file__).resolve().parent.parent
 def test_ruff_finds_nothing():
     ruff = shutil.which("ruff")
     assert ruff, "ruff is not installed (requirements.txt)"
-    r = subprocess.run([ruff, "check", "gyropto_ros", "test", "bench", "launch", "scripts", "setup.py"],
-                       cwd=ROOT, capture_output=True, text=True)
+    targets = [p for p in ("gyropto_ros", "test", "bench", "launch", "scripts", "setup.py") if (ROOT / p).exists()]
+    r = subprocess.run([ruff, "check", *targets], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout + r.stderr

@@ -1,0 +1,1 @@
+"""Pure model of the GyroPTO device (no rclpy): parameters, dynamics, hydrodynamics, integrators."""
