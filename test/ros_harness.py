@@ -1,77 +1,18 @@
-"""Start the package's executables as ``ros2 run`` would, and watch them from a test node."""
+"""Start the package's executables as ``ros2 run`` would, and watch them from a test node.
+
+Thin test-side wrapper of ``gyropto_ros.io.processes`` (one implementation for tests and ``gyropto demo``).
+"""
 
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
-import time
 from pathlib import Path
 
-PACKAGE = "gyropto_ros"
+from gyropto_ros.io.processes import PACKAGE, executable, interrupt, ros_arguments, wait_for_node
+from gyropto_ros.io.processes import start as _start
+
+__all__ = ["PACKAGE", "executable", "interrupt", "ros_arguments", "start", "wait_for_node"]
 
 
-def executable(name: str) -> Path:
-    """``<prefix>/lib/gyropto_ros/<name>`` through the ament index, exactly as ``ros2 run`` does."""
-    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
-
-    try:
-        prefix = get_package_prefix(PACKAGE)
-    except PackageNotFoundError as exc:
-        raise RuntimeError(
-            f"{PACKAGE} is not in the ament index (AMENT_PREFIX_PATH={os.environ.get('AMENT_PREFIX_PATH')}): "
-            "run the tests with ./run.sh test, which builds and sources install/"
-        ) from exc
-    path = Path(prefix) / "lib" / PACKAGE / name
-    if not (path.is_file() and os.access(path, os.X_OK)):
-        raise RuntimeError(f"{path} is not an executable of {PACKAGE}")
-    return path
-
-
-def start(name: str, *args: str, log_dir: Path | None = None, env: dict | None = None) -> subprocess.Popen:
-    """Start an executable with ROS arguments; stdout/stderr go to ``log_dir/<name>.log`` if given."""
-    cmd = [str(executable(name)), *args]
-    full_env = dict(os.environ, **(env or {}))
-    if log_dir is not None:
-        log_dir.mkdir(parents=True, exist_ok=True)
-        out = open(log_dir / f"{name}.log", "ab")
-        return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=full_env,
-                                start_new_session=True)
-    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=full_env,
-                            start_new_session=True)
-
-
-def interrupt(proc: subprocess.Popen, timeout: float = 5.0) -> tuple[int | None, float]:
-    """SIGINT, then wait up to ``timeout``; returns (exit code or None if it hung, seconds taken).
-    A process that hangs is killed."""
-    t0 = time.monotonic()
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-    try:
-        code = proc.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
-        code = None
-    return code, time.monotonic() - t0
-
-
-def wait_for_node(observer, name: str, namespace: str = "/gyropto", timeout: float = 20.0,
-                  proc: subprocess.Popen | None = None) -> bool:
-    """True once ``observer`` (an rclpy Node) sees ``namespace/name`` in the ROS graph."""
-    from rclpy.executors import SingleThreadedExecutor
-
-    executor = SingleThreadedExecutor(context=observer.context)
-    executor.add_node(observer)
-    try:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if (name, namespace) in observer.get_node_names_and_namespaces():
-                return True
-            if proc is not None and proc.poll() is not None:
-                return False
-            executor.spin_once(timeout_sec=0.1)
-        return False
-    finally:
-        executor.remove_node(observer)
-        executor.shutdown()
+def start(name: str, *args: str, log_dir: Path | None = None, env: dict | None = None):
+    """Start an executable; output to ``log_dir/<name>.log`` when given, else to a pipe."""
+    return _start(name, *args, log_path=(log_dir / f"{name}.log") if log_dir is not None else None, env=env)

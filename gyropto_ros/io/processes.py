@@ -1,0 +1,100 @@
+"""Start the package's executables as ``ros2 run`` would (through the ament index), and stop them.
+
+Used by ``gyropto demo`` (the orchestration that ``launch`` does on a full ROS install) and by the tests.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+from typing import Iterable, Mapping
+
+PACKAGE = "gyropto_ros"
+
+
+def executable(name: str) -> Path:
+    """``<prefix>/lib/gyropto_ros/<name>`` through the ament index, exactly as ``ros2 run`` does."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+    try:
+        prefix = get_package_prefix(PACKAGE)
+    except PackageNotFoundError as exc:
+        raise RuntimeError(
+            f"{PACKAGE} is not in the ament index (AMENT_PREFIX_PATH={os.environ.get('AMENT_PREFIX_PATH')}): "
+            "use ./run.sh, which builds and sources install/"
+        ) from exc
+    path = Path(prefix) / "lib" / PACKAGE / name
+    if not (path.is_file() and os.access(path, os.X_OK)):
+        raise RuntimeError(f"{path} is not an executable of {PACKAGE}")
+    return path
+
+
+def ros_arguments(params: Mapping[str, object] | None = None, params_files: Iterable[str | Path] = ()) -> list[str]:
+    """``--ros-args --params-file F ... -p name:=value ...`` (values in YAML syntax)."""
+    args = ["--ros-args"]
+    for f in params_files:
+        args += ["--params-file", str(f)]
+    for key, value in (params or {}).items():
+        if isinstance(value, bool):
+            text = "true" if value else "false"
+        elif isinstance(value, (list, tuple)):
+            text = "[" + ", ".join(repr(v) if isinstance(v, str) else str(v) for v in value) + "]"
+        else:
+            text = str(value)
+        args += ["-p", f"{key}:={text}"]
+    return args
+
+
+def start(name: str, *args: str, log_path: Path | None = None, env: Mapping[str, str] | None = None
+          ) -> subprocess.Popen:
+    """Start an executable; its stdout and stderr go to ``log_path`` (appended) or to a pipe."""
+    cmd = [str(executable(name)), *args]
+    full_env = dict(os.environ, **(env or {}))
+    full_env.setdefault("PYTHONUNBUFFERED", "1")
+    if log_path is not None:
+        log_path.parent.mkdir(parents=True, exist_ok=True)
+        with open(log_path, "ab") as out:
+            return subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, env=full_env,
+                                    start_new_session=True)
+    return subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, env=full_env,
+                            start_new_session=True)
+
+
+def interrupt(proc: subprocess.Popen, timeout: float = 5.0) -> tuple[int | None, float]:
+    """SIGINT, then wait up to ``timeout``; returns (exit code, or None if it hung and was killed;
+    seconds taken)."""
+    t0 = time.monotonic()
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+    try:
+        code = proc.wait(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+        code = None
+    return code, time.monotonic() - t0
+
+
+def wait_for_node(observer, name: str, namespace: str = "/gyropto", timeout: float = 20.0,
+                  proc: subprocess.Popen | None = None) -> bool:
+    """True once ``observer`` (an rclpy Node) sees ``namespace/name`` in the ROS graph; False on timeout or
+    if ``proc`` exits first."""
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor(context=observer.context)
+    executor.add_node(observer)
+    try:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if (name, namespace) in observer.get_node_names_and_namespaces():
+                return True
+            if proc is not None and proc.poll() is not None:
+                return False
+            executor.spin_once(timeout_sec=0.1)
+        return False
+    finally:
+        executor.remove_node(observer)
+        executor.shutdown()
