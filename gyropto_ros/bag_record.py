@@ -1,0 +1,95 @@
+"""bag_record: record topics to a rosbag2 bag (version 9, MCAP, offered QoS in the metadata).
+
+Parameters: ``output`` (bag folder; refused if it exists), ``topics`` (fnmatch patterns of names;
+relative names resolve in ``/gyropto``; default every ``/gyropto`` topic, ``/diagnostics`` and
+``/clock``), ``discovery_period`` [s], ``diagnostics_period`` [s]. Topics are subscribed as they appear,
+raw (serialized CDR, any type), with a QoS that matches their publishers' offers. Stamps are the
+receive time (sim time when ``use_sim_time`` is true). SIGINT closes the bag cleanly.
+"""
+
+from __future__ import annotations
+
+from datetime import datetime, timezone
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.node import Node
+
+from gyropto_ros.config import ConfigError
+from gyropto_ros.io import bags, contract
+from gyropto_ros.io.node_support import declare, diagnostic_array, run_node, status
+
+
+class BagRecordNode(Node):
+    def __init__(self):
+        super().__init__("bag_record", namespace=contract.NAMESPACE)
+        p = declare(self, {
+            "output": "",
+            "topics": list(bags.DEFAULT_TOPICS),
+            "discovery_period": 0.1,
+            "diagnostics_period": 1.0,
+        })
+        if not p["discovery_period"] > 0 or not p["diagnostics_period"] > 0:
+            raise ConfigError("discovery_period and diagnostics_period of bag_record: must be > 0 s")
+        output = p["output"] or datetime.now(timezone.utc).strftime("gyropto_%Y%m%d_%H%M%S")
+        self.patterns = list(p["topics"])
+        self.use_sim_time = self.get_parameter("use_sim_time").value
+        self.writer = bags.BagWriter(output)
+        self.skipped: dict[str, str] = {}  # topic -> why it is not recorded
+        self.subscriptions_by_topic = {}
+
+        self.diagnostics = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
+        self.create_timer(p["discovery_period"], self.discover)
+        self.create_timer(p["diagnostics_period"], self.publish_diagnostics)
+        self.get_logger().info(f"recording {self.patterns} to {self.writer.path}")
+        self.discover()
+
+    def discover(self):
+        names_types = dict(self.get_topic_names_and_types())
+        wanted = bags.select_topics(names_types, self.patterns)
+        for topic in wanted:
+            if topic in self.subscriptions_by_topic or topic in self.skipped:
+                continue
+            publishers = self.get_publishers_info_by_topic(topic)
+            if not publishers:
+                continue  # only subscribers so far: its QoS offer is not known yet
+            msgtype = names_types[topic][0]
+            try:
+                msg_class = bags.message_class(msgtype)
+                self.writer.add_topic(topic, msgtype, [i.qos_profile for i in publishers],
+                                      str(publishers[0].topic_type_hash))
+            except bags.BagError as exc:
+                self.skipped[topic] = str(exc)
+                self.get_logger().warning(f"not recording {topic}: {exc}")
+                continue
+            qos = bags.recording_qos([i.qos_profile for i in publishers])
+            self.subscriptions_by_topic[topic] = self.create_subscription(
+                msg_class, topic, self._writer_for(topic), qos, raw=True)
+            self.get_logger().info(f"recording {topic} ({msgtype}, {qos.reliability.name}, depth {qos.depth})")
+
+    def _writer_for(self, topic):
+        def on_message(data, info):
+            stamp = self.get_clock().now().nanoseconds if self.use_sim_time else info["received_timestamp"]
+            self.writer.write(topic, stamp, data)
+        return on_message
+
+    def publish_diagnostics(self):
+        counts = self.writer.counts
+        values = {"bag": str(self.writer.path), "messages": sum(counts.values()), **counts}
+        self.diagnostics.publish(diagnostic_array(self.get_clock().now().to_msg(), [
+            status("bag_record", DiagnosticStatus.OK, f"recording {len(counts)} topics", values)]))
+
+    def close(self):
+        self.writer.close()
+        counts = self.writer.counts
+        lines = ", ".join(f"{t}: {n}" for t, n in counts.items())
+        # the context is shut down by now (SIGINT): rosout is gone, print the closing line
+        print(f"[INFO] [bag_record]: closed {self.writer.path}: {sum(counts.values())} messages ({lines})",
+              flush=True)
+
+
+def main(args=None):
+    return run_node(BagRecordNode, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,115 @@
+"""Shared by the bag tests: a contract-typed publisher that counts what it sends, and bag fixtures."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ros_harness import interrupt, start
+
+RECORDED = ("joint_states", "generator/power", "coupling/cc_applied", "wave/description")
+
+
+def spin_until(node, predicate, timeout: float) -> bool:
+    from rclpy.executors import SingleThreadedExecutor
+
+    executor = SingleThreadedExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if predicate():
+                return True
+            executor.spin_once(timeout_sec=0.05)
+        return predicate()
+    finally:
+        executor.remove_node(node)
+        executor.shutdown()
+
+
+class ContractPublisher:
+    """Publishes joint_states, generator/power and cc_applied at ``rate`` Hz, with the contract's QoS,
+    plus one latched wave/description; counts each message and keeps what it sent."""
+
+    def __init__(self, node):
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64, String
+
+        from gyropto_ros.io import contract
+
+        self.node = node
+        self.JointState, self.Float64 = JointState, Float64
+        self.pubs = {
+            "joint_states": node.create_publisher(JointState, contract.absolute(contract.JOINT_STATES),
+                                                  contract.MEASUREMENT_PUBLISH),
+            "generator/power": node.create_publisher(Float64, contract.absolute(contract.GENERATOR_POWER),
+                                                     contract.MEASUREMENT_PUBLISH),
+            "coupling/cc_applied": node.create_publisher(Float64, contract.absolute(contract.CC_APPLIED),
+                                                         contract.MEASUREMENT_PUBLISH),
+            "wave/description": node.create_publisher(String, contract.absolute(contract.WAVE_DESCRIPTION),
+                                                      contract.LATCHED),
+        }
+        self.counts = {k: 0 for k in self.pubs}
+        self.sent: dict[str, list] = {k: [] for k in self.pubs}
+        self.pubs["wave/description"].publish(String(data='{"name": "test sea"}'))
+        self.counts["wave/description"] = 1
+
+    def matched(self, topics=None) -> bool:
+        return all(self.pubs[t].get_subscription_count() > 0 for t in (topics or self.pubs))
+
+    def run(self, duration: float, rate: float = 200.0):
+        from gyropto_ros.io import contract
+
+        period = 1.0 / rate
+        t0 = time.monotonic()
+        k = 0
+        while k * period < duration:
+            target = t0 + k * period
+            now = time.monotonic()
+            if target > now:
+                time.sleep(target - now)
+            t = k * period
+            js = self.JointState(name=list(contract.JOINT_NAMES), position=[0.01 * k, 0.0, 0.1 * t, 0.0, 0.0],
+                                 velocity=[0.0, 0.0, 2.0 + 0.1 * (k % 7), 0.0, 40.0 + k % 5],
+                                 effort=[0.0] * 5)
+            js.header.stamp.sec, js.header.stamp.nanosec = int(t), int(round((t % 1) * 1e9))
+            power = self.Float64(data=100.0 + k)
+            cc = self.Float64(data=0.5 + 0.001 * k)
+            for name, msg in (("joint_states", js), ("generator/power", power), ("coupling/cc_applied", cc)):
+                self.pubs[name].publish(msg)
+                self.counts[name] += 1
+                self.sent[name].append(msg)
+            k += 1
+
+
+def record_contract_bag(node, bag: Path, log_dir: Path, duration: float = 2.0, rate: float = 200.0,
+                        topics=RECORDED):
+    """Record ``duration`` s of ContractPublisher through a bag_record process; returns the publisher
+    (its counts and messages), the recorder's exit code and the diagnostics counts it reported."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    from gyropto_ros.io import contract
+
+    pub = ContractPublisher(node)
+    reported = {}
+
+    def on_diag(msg):
+        for s in msg.status:
+            if s.name == "bag_record":
+                reported.update({kv.key: kv.value for kv in s.values})
+
+    node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diag, contract.DIAGNOSTICS_QOS)
+    patterns = "[" + ", ".join(topics) + "]"
+    proc = start("bag_record", "--ros-args", "-p", f"output:={bag}", "-p", f"topics:={patterns}",
+                 "-p", "diagnostics_period:=0.2", log_dir=log_dir)
+    log = log_dir / "bag_record.log"
+    try:
+        assert spin_until(node, pub.matched, 20.0), f"bag_record never subscribed; log:\n{log.read_text()}"
+        pub.run(duration, rate)
+        full = {contract.absolute(t): str(n) for t, n in pub.counts.items()}
+        spin_until(node, lambda: all(reported.get(t) == n for t, n in full.items()), 10.0)
+        code, _ = interrupt(proc, timeout=10.0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    return pub, code, dict(reported), log.read_text()

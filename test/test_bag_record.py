@@ -1,0 +1,109 @@
+"""bag_record writes plain rosbag2 (version 9, MCAP, QoS) and loses nothing at 200 Hz."""
+
+import pytest
+import yaml
+from bag_helpers import RECORDED, record_contract_bag
+from ros_harness import interrupt, start
+
+pytestmark = pytest.mark.ros
+
+DURATION = 3.0  # s at 200 Hz: 600 messages per measurement topic
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """One recording shared by the tests of this module (a process start costs seconds)."""
+    import rclpy
+    from rclpy.node import Node
+
+    tmp = tmp_path_factory.mktemp("rec")
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    node = Node("bag_test_publisher", context=context)
+    try:
+        pub, code, reported, log = record_contract_bag(node, tmp / "bag", tmp, duration=DURATION)
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=context)
+    return tmp / "bag", pub, code, reported, log
+
+
+def test_recorder_exits_zero_on_sigint_with_complete_metadata(recorded):
+    bag, _, code, _, log = recorded
+    assert code == 0, log
+    meta = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert meta["version"] == 9
+    assert meta["storage_identifier"] == "mcap"
+    assert meta["relative_file_paths"] and (bag / meta["relative_file_paths"][0]).is_file()
+    assert meta["message_count"] == sum(t["message_count"] for t in meta["topics_with_message_count"])
+
+
+def test_every_published_message_is_in_the_bag(recorded):
+    from gyropto_ros.io import bags, contract
+
+    bag, pub, _, reported, log = recorded
+    info = bags.bag_info(bag)
+    counts = {name: t.count for name, t in info.topics.items()}
+    expected = {contract.absolute(t): n for t, n in pub.counts.items()}
+    assert pub.counts["joint_states"] == int(DURATION * 200)
+    assert counts == expected, log
+    # the recorder's own diagnostics said the same before it closed
+    assert {t: int(reported[t]) for t in expected} == expected
+
+
+def test_metadata_holds_the_publishers_offered_qos(recorded):
+    from rosbags.interfaces import QosDurability, QosReliability
+
+    from gyropto_ros.io import bags, contract
+
+    info = bags.bag_info(recorded[0])
+    js = info.topics[contract.absolute(contract.JOINT_STATES)].offered_qos
+    assert len(js) == 1
+    assert js[0].reliability == QosReliability.RELIABLE
+    # discovery carries no history/depth (DDS does not announce it): rosbag2 records it as unknown too
+    latched = info.topics[contract.absolute(contract.WAVE_DESCRIPTION)].offered_qos
+    assert latched[0].durability == QosDurability.TRANSIENT_LOCAL
+    raw = yaml.safe_load((recorded[0] / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    for t in raw["topics_with_message_count"]:
+        assert t["topic_metadata"]["offered_qos_profiles"], t
+        assert t["topic_metadata"]["type_description_hash"].startswith("RIHS01_")
+
+
+def test_bag_reads_back_with_rosbags_anyreader_in_order_and_equal(recorded):
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    from gyropto_ros.io import contract
+
+    bag, pub, _, _, _ = recorded
+    power_topic = contract.absolute(contract.GENERATOR_POWER)
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        conns = [c for c in reader.connections if c.topic == power_topic]
+        values = [reader.deserialize(raw, c.msgtype).data for c, _, raw in reader.messages(connections=conns)]
+        js_conns = [c for c in reader.connections if c.topic == contract.absolute(contract.JOINT_STATES)]
+        first = reader.deserialize(next(reader.messages(connections=js_conns))[2], js_conns[0].msgtype)
+    assert values == [m.data for m in pub.sent["generator/power"]]
+    assert list(first.name) == list(contract.JOINT_NAMES)
+    assert first.velocity[2] == pytest.approx(pub.sent["joint_states"][0].velocity[2], abs=1e-12)
+
+
+def test_recorder_refuses_to_overwrite_an_existing_bag(recorded, tmp_path):
+    bag = recorded[0]
+    before = (bag / "metadata.yaml").read_bytes()
+    proc = start("bag_record", "--ros-args", "-p", f"output:={bag}", log_dir=tmp_path)
+    try:
+        code = proc.wait(timeout=20)
+    finally:
+        if proc.poll() is None:
+            interrupt(proc)
+    log = (tmp_path / "bag_record.log").read_text()
+    assert code != 0
+    assert "exists already" in log and "Traceback" not in log, log
+    assert (bag / "metadata.yaml").read_bytes() == before
+
+
+def test_recorded_topics_follow_the_topics_parameter(recorded):
+    from gyropto_ros.io import bags, contract
+
+    info = bags.bag_info(recorded[0])
+    assert set(info.topics) == {contract.absolute(t) for t in RECORDED}
