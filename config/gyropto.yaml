@@ -27,14 +27,9 @@ pto:
 
 # Seed reproduction (shared/PHYSICS.md §7): the seas and initial state with which the three seed targets
 # hold together for generator_cg above. Chosen by scripts/calibrate_seed.py; see docs/model.md.
+# The seas themselves are presets of config/sea_states.yaml (one source of truth).
 calibration:
-  harmonic:                     # seed Fig. 4/7: T = 2 s, eta0 = 0.1 m
-    amplitude: 0.1              # [m]
-    period: 2.0                 # [s]
-  two_harmonic:                 # seed Fig. 5/8 (sea not given by the seed): eta = sum a_k cos(w_k t + phi_k)
-    amplitudes: [0.10, 0.08]    # [m]  second amplitude A2 PLACEHOLDER (calibrated)
-    omegas: [3.14159265, 2.51327412]  # [rad/s]  pi, 0.8 pi
-    phases: [0.0, 0.7]          # [rad]
-  ramp_duration: 0.0            # [s] wave ramp-in (0: full wave from t = 0)
-  initial_ring: 3.5             # psi(0) [rad]  PLACEHOLDER (calibrated: basin of attraction of the lock)
-  initial_ring_speed: -1.0      # psi_dot(0) in units of omega0 [-]; flywheel starts at N psi_dot(0)
+  harmonic_sea: harmonic_seed       # T = 2 s, eta0 = 0.1 m (seed Fig. 4/7)
+  two_harmonic_sea: two_harmonic    # eta = 0.10 cos(pi t) + A2 cos(0.8 pi t + 0.7) m; A2 PLACEHOLDER, calibrated
+  initial_ring: 3.5                 # psi(0) [rad]  PLACEHOLDER (calibrated: basin of attraction of the lock)
+  initial_ring_speed: -1.0          # psi_dot(0) in units of omega0 [-]; the flywheel starts at N psi_dot(0)

@@ -56,10 +56,17 @@ def test_missing_key_fails_naming_it(tmp_path):
         load_device(p)
 
 
-def test_calibration_lists_must_agree_in_length(tmp_path):
-    p = _write(tmp_path, lambda d: d["calibration"]["two_harmonic"].__setitem__("phases", [0.0]))
-    with pytest.raises(ConfigError, match="phases .* must have 2 entries"):
+def test_calibration_initial_ring_speed_is_range_checked(tmp_path):
+    p = _write(tmp_path, lambda d: d["calibration"].__setitem__("initial_ring_speed", 5.0))
+    with pytest.raises(ConfigError, match=r"initial_ring_speed = 5.0 in .*: must be <= 2"):
         load_device(p)
+
+
+def test_calibration_names_the_seed_seas_of_sea_states_yaml():
+    from gyropto_ros.waves import sea_state_names
+
+    cal = load_device().calibration
+    assert {cal.harmonic_sea, cal.two_harmonic_sea} <= set(sea_state_names())
 
 
 def test_device_is_frozen():

@@ -22,24 +22,16 @@ GENERATOR_LOCATIONS = ("flywheel", "spin_shaft")
 
 @dataclass(frozen=True)
 class SeedCalibration:
-    """The seas and initial state of the seed reproduction (PHYSICS §7), from ``calibration:``.
-
-    ``two_harmonic_*``: η(t) = Σ a_k cos(ω_k t + φ_k) [m, rad/s, rad]. ``initial_ring`` ψ(0) [rad];
-    ``initial_ring_speed`` ψ̇(0) in units of the wave frequency ω0 (sign = sense of rotation).
+    """The seed reproduction (PHYSICS §7), from ``calibration:``: the harmonic and two-harmonic seas (preset
+    names of ``config/sea_states.yaml``) and the initial state: ring angle ``initial_ring`` ψ(0) [rad] and
+    ``initial_ring_speed`` ψ̇(0) in units of the sea's peak frequency ω0 (its sign = sense of rotation);
+    the flywheel starts at N ψ̇(0), the float at rest.
     """
 
-    harmonic_amplitude: float = 0.1
-    harmonic_period: float = 2.0
-    two_harmonic_amplitudes: tuple[float, ...] = (0.10, 0.08)
-    two_harmonic_omegas: tuple[float, ...] = (math.pi, 0.8 * math.pi)
-    two_harmonic_phases: tuple[float, ...] = (0.0, 0.7)
-    ramp_duration: float = 0.0
+    harmonic_sea: str = "harmonic_seed"
+    two_harmonic_sea: str = "two_harmonic"
     initial_ring: float = 3.5
     initial_ring_speed: float = -1.0
-
-    @property
-    def harmonic_omega(self) -> float:
-        return 2.0 * math.pi / self.harmonic_period
 
 
 @dataclass(frozen=True)
@@ -118,36 +110,18 @@ def _where(source: str | None) -> str:
     return f" in {source}" if source else ""
 
 
-def _floats(data, key, source, n=None):
-    value = data.get(key)
-    if not isinstance(value, (list, tuple)) or not value:
-        raise ConfigError(f"{key} = {value!r}{_where(source)}: must be a non-empty list of numbers")
-    out = tuple(number({key: v}, key, source) for v in value)
-    if n is not None and len(out) != n:
-        raise ConfigError(f"{key} = {value!r}{_where(source)}: must have {n} entries (as many as amplitudes)")
-    return out
-
-
 def _calibration(data, source) -> SeedCalibration:
     if "calibration" not in data:
         return SeedCalibration()
     cal = section(data, "calibration", source)
-    har = section(cal, "harmonic", source)
-    two = section(cal, "two_harmonic", source)
-    amps = _floats(two, "amplitudes", source)
-    for a in amps:
-        check = {"amplitudes": a}
-        number(check, "amplitudes", source, ge=0)
-    omegas = _floats(two, "omegas", source, len(amps))
-    for w in omegas:
-        number({"omegas": w}, "omegas", source, gt=0)
+    names = {}
+    for key in ("harmonic_sea", "two_harmonic_sea"):
+        value = cal.get(key, getattr(SeedCalibration, key))
+        if not isinstance(value, str) or not value:
+            raise ConfigError(f"{key} = {value!r}{_where(source)}: must be a preset name of sea_states.yaml")
+        names[key] = value
     return SeedCalibration(
-        harmonic_amplitude=number(har, "amplitude", source, ge=0),
-        harmonic_period=number(har, "period", source, gt=0),
-        two_harmonic_amplitudes=amps,
-        two_harmonic_omegas=omegas,
-        two_harmonic_phases=_floats(two, "phases", source, len(amps)),
-        ramp_duration=number(cal, "ramp_duration", source, ge=0, default=0.0),
+        **names,
         initial_ring=number(cal, "initial_ring", source),
         initial_ring_speed=number(cal, "initial_ring_speed", source, ge=-2, le=2),
     )
