@@ -1,0 +1,588 @@
+"""The simulator node's logic without ROS: ``SimCore`` holds the model, its state and time, the η buffer that
+feeds the excitation, the coupling's hardware range, input validation and the bookkeeping of waits.
+
+``gyropto_ros.sim_node`` is a thin shell around it (parameters → ``SimConfig`` → ``build_core`` →
+subscriptions call ``on_wave_sample`` / ``on_command`` → the loop calls ``step`` and publishes ``SimSample``).
+Everything here is plain Python and numpy, so it is tested in plain pytest (``test/test_sim_core.py``).
+
+Conventions:
+
+- Time ``t`` is simulation time [s] from 0; the control period is ``T = 1 / control_rate``.
+- η samples lie on the grid ``k · dt`` (``dt = 1 / wave_sample_rate``, stamps within ``1e-6 s`` of it).
+  The excitation at a grid point needs η over ``[t − history, t + preview]`` (``ElevationExcitation``);
+  grid points before the first sample read η = 0 (still water), gaps inside the stream and time beyond
+  the last sample read the last good η ("held", flagged). Moments between grid points are linear.
+- Bad input is counted, never silent: non-finite or absurd η (``|η| > max_abs_elevation``), samples off
+  the grid, late or duplicated samples; non-finite ``c_c`` commands (the last good one is held);
+  commands outside ``[coupling_cc_min, coupling_cc_max]`` are clamped and counted.
+- Lockstep waits (the node measures wall time and calls ``note_*``): the waves must cover
+  ``[t, t + T + preview]`` before a period is integrated; a command must answer each published sample.
+  Policies: docs/simulator.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from gyropto_ros.config import ConfigError, check_range, choice, number
+from gyropto_ros.model.sensors import SensorConfig, SensorModel
+
+MODES = ("lockstep", "real_time")
+PARAMETERS = "sim_node parameters"
+JOINTS = 5  # float_pitch, float_yaw, ring, spin_axis, flywheel (io/contract.JOINT_NAMES)
+GRID_TOLERANCE = 1e-6  # s: how far a stamp may sit from the sample grid
+
+# diagnostic levels (diagnostic_msgs/DiagnosticStatus values)
+OK, WARN, ERROR = 0, 1, 2
+
+
+# ---- configuration --------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SimConfig:
+    """The validated parameters of the simulator (docs/interfaces.md, "sim_node"). SI units."""
+
+    mode: str = "lockstep"
+    control_rate: float = 200.0  # Hz
+    physics_step: float = 1e-3  # s, shortened to divide the control period
+    dof: int = 4
+    duration: float = 0.0  # s of sim time, 0 = until stopped
+    device_file: str = "gyropto.yaml"
+    coupling_cc_min: float = 0.0  # N m s
+    coupling_cc_max: float = 0.5  # N m s
+    coupling_cc_initial: float = 0.052  # N m s
+    command_timeout: float = 1.0  # s wall; 0 = never wait (open loop at the held c_c)
+    command_timeouts_before_free_run: int = 3
+    wave_timeout: float = 2.0  # s wall
+    wave_sample_rate: float = 50.0  # Hz
+    max_abs_elevation: float = 5.0  # m
+    diagnostics_period: float = 1.0  # s wall
+    initial_ring: float = 0.0  # ψ(0) [rad]
+    initial_ring_speed: float = 0.0  # ψ̇(0) [rad/s]; the flywheel starts at N ψ̇(0)
+    sensor: SensorConfig = field(default_factory=lambda: SensorConfig.ideal(JOINTS))
+    source: str = PARAMETERS
+
+    def __post_init__(self):
+        src = self.source
+        choice({"mode": self.mode}, "mode", MODES, src)
+        number({"control_rate": self.control_rate}, "control_rate", src, gt=0, le=10000)
+        number({"physics_step": self.physics_step}, "physics_step", src, gt=0, le=self.control_period)
+        if self.dof not in (3, 4):
+            raise ConfigError(f"dof = {self.dof!r} in {src}: must be 3 or 4")
+        number({"duration": self.duration}, "duration", src, ge=0)
+        if not isinstance(self.device_file, str) or not self.device_file:
+            raise ConfigError(f"device_file = {self.device_file!r} in {src}: must name a device YAML file")
+        number({"coupling_cc_min": self.coupling_cc_min}, "coupling_cc_min", src, ge=0)
+        number({"coupling_cc_max": self.coupling_cc_max}, "coupling_cc_max", src, gt=self.coupling_cc_min)
+        number({"coupling_cc_initial": self.coupling_cc_initial}, "coupling_cc_initial", src,
+               ge=self.coupling_cc_min, le=self.coupling_cc_max)
+        number({"command_timeout": self.command_timeout}, "command_timeout", src, ge=0)
+        number({"command_timeouts_before_free_run": self.command_timeouts_before_free_run},
+               "command_timeouts_before_free_run", src, ge=1, integer=True)
+        number({"wave_timeout": self.wave_timeout}, "wave_timeout", src, gt=0)
+        number({"wave_sample_rate": self.wave_sample_rate}, "wave_sample_rate", src, gt=0, le=10000)
+        number({"max_abs_elevation": self.max_abs_elevation}, "max_abs_elevation", src, gt=0)
+        number({"diagnostics_period": self.diagnostics_period}, "diagnostics_period", src, gt=0)
+        number({"initial_ring": self.initial_ring}, "initial_ring", src)
+        number({"initial_ring_speed": self.initial_ring_speed}, "initial_ring_speed", src)
+        if len(self.sensor.encoder_counts) != JOINTS:
+            raise ConfigError(f"encoder_counts = {list(self.sensor.encoder_counts)} in {src}: must have {JOINTS} "
+                              "entries (float_pitch, float_yaw, ring, spin_axis, flywheel)")
+
+    @property
+    def control_period(self) -> float:
+        """T = 1 / control_rate [s]."""
+        return 1.0 / self.control_rate
+
+    @property
+    def substeps(self) -> int:
+        """Integrator steps per control period (the physics step shortened to divide T, as in ``simulate``)."""
+        return max(1, int(math.ceil(self.control_period / self.physics_step - 1e-9)))
+
+    @property
+    def wave_sample_period(self) -> float:
+        return 1.0 / self.wave_sample_rate
+
+    @classmethod
+    def from_parameters(cls, values: Mapping[str, Any], source: str = PARAMETERS) -> "SimConfig":
+        """From the node's parameter values (names as in docs/interfaces.md); ConfigError names the parameter."""
+
+        def num(key, **kw):
+            return number(values, key, source, **kw)
+
+        def seq(key):
+            v = values.get(key)
+            if not isinstance(v, (list, tuple)) or len(v) != JOINTS:
+                raise ConfigError(f"{key} = {v!r} in {source}: must be a list of {JOINTS} numbers "
+                                  "(float_pitch, float_yaw, ring, spin_axis, flywheel)")
+            return tuple(v)
+
+        mode = values.get("mode")
+        if not isinstance(mode, str):
+            raise ConfigError(f"mode = {mode!r} in {source}: must be one of {', '.join(MODES)}")
+        sensor = SensorConfig(tuple(seq("encoder_counts")), seq("position_noise"), seq("velocity_noise"),
+                              int(num("sensor_seed", ge=0, integer=True)), source)
+        return cls(
+            mode=mode,
+            control_rate=num("control_rate", gt=0),
+            physics_step=num("physics_step", gt=0),
+            dof=int(num("dof", integer=True)),
+            duration=num("duration", ge=0),
+            device_file=values.get("device_file"),
+            coupling_cc_min=num("coupling_cc_min", ge=0),
+            coupling_cc_max=num("coupling_cc_max", ge=0),
+            coupling_cc_initial=num("coupling_cc_initial", ge=0),
+            command_timeout=num("command_timeout", ge=0),
+            command_timeouts_before_free_run=int(num("command_timeouts_before_free_run", ge=1, integer=True)),
+            wave_timeout=num("wave_timeout", gt=0),
+            wave_sample_rate=num("wave_sample_rate", gt=0),
+            max_abs_elevation=num("max_abs_elevation", gt=0),
+            diagnostics_period=num("diagnostics_period", gt=0),
+            initial_ring=num("initial_ring"),
+            initial_ring_speed=num("initial_ring_speed"),
+            sensor=sensor,
+            source=source,
+        )
+
+
+# ---- the η stream and the excitation it drives ----------------------------------------------------------
+class _GridExcitation:
+    """``moments(t)`` linear between grid moments (what the Stepper reads for one period)."""
+
+    __slots__ = ("stamps", "m1", "m3")
+
+    def __init__(self, stamps, m1, m3):
+        self.stamps, self.m1, self.m3 = stamps, m1, m3
+
+    def moments(self, t):
+        return np.interp(t, self.stamps, self.m1), np.interp(t, self.stamps, self.m3)
+
+
+class WaveStream:
+    """η samples on the grid ``k · dt`` → excitation moments at the grid points.
+
+    ``converter`` is an ``ElevationExcitation`` (``preview``, ``history`` [s] and
+    ``table(stamps, eta) -> excitation with moments(t)`` over the stamps whose window is complete).
+    Grid moments computed from real samples only are cached; those that needed held η are recomputed
+    when the samples arrive.
+    """
+
+    def __init__(self, converter, sample_period: float, max_abs_elevation: float):
+        self.converter = converter
+        self.dt = float(sample_period)
+        self.max_abs_elevation = float(max_abs_elevation)
+        self.n_history = int(math.ceil(float(converter.history) / self.dt - 1e-9))
+        self.n_preview = int(math.ceil(float(converter.preview) / self.dt - 1e-9))
+        self._eta: list[float] = []  # η at indices _offset, _offset + 1, ... (gaps filled by holds)
+        self._offset: int | None = None  # grid index of _eta[0]
+        self.first_index: int | None = None  # the first real sample's index
+        self._cache_start = 0  # grid index of _m1[0]
+        self._m1: list[float] = []
+        self._m3: list[float] = []
+        self.received = 0
+        self.accepted = 0
+        self.rejected_non_finite = 0
+        self.rejected_absurd = 0
+        self.rejected_off_grid = 0
+        self.rejected_late = 0
+        self.gap_samples = 0  # grid points missing inside the stream, filled with the previous η
+
+    # -- input -----------------------------------------------------------------------------------------
+    @property
+    def rejected(self) -> int:
+        return self.rejected_non_finite + self.rejected_absurd + self.rejected_off_grid + self.rejected_late
+
+    @property
+    def last_index(self) -> int | None:
+        return None if self._offset is None else self._offset + len(self._eta) - 1
+
+    @property
+    def last_stamp(self) -> float | None:
+        i = self.last_index
+        return None if i is None else i * self.dt
+
+    def add(self, stamp: float, eta: float) -> str | None:
+        """Take one sample; returns why it was rejected (and counts it), or None if accepted."""
+        self.received += 1
+        if not (math.isfinite(stamp) and math.isfinite(eta)):
+            self.rejected_non_finite += 1
+            return "non-finite"
+        if abs(eta) > self.max_abs_elevation:
+            self.rejected_absurd += 1
+            return "absurd"
+        k = round(stamp / self.dt)
+        if abs(stamp - k * self.dt) > GRID_TOLERANCE:
+            self.rejected_off_grid += 1
+            return "off-grid"
+        last = self.last_index
+        if last is not None and k <= last:
+            self.rejected_late += 1
+            return "late"
+        if last is None:
+            self._offset = k
+            self.first_index = k
+        else:
+            gap = k - last - 1
+            if gap:
+                self.gap_samples += gap
+                self._eta.extend([self._eta[-1]] * gap)
+        self._eta.append(float(eta))
+        self.accepted += 1
+        return None
+
+    # -- coverage --------------------------------------------------------------------------------------
+    def needed_index(self, t_end: float) -> int:
+        """The last grid index whose η the excitation over ``[.., t_end]`` needs."""
+        return int(math.ceil(t_end / self.dt - 1e-9)) + self.n_preview
+
+    def covers(self, t_end: float) -> bool:
+        last = self.last_index
+        return last is not None and last >= self.needed_index(t_end)
+
+    # -- excitation ------------------------------------------------------------------------------------
+    def _eta_window(self, i0: int, i1: int) -> tuple[np.ndarray, bool]:
+        """η at grid indices i0..i1 (zeros before the first sample, holds after the last); held?"""
+        n = i1 - i0 + 1
+        out = np.zeros(n)
+        if self._offset is None:
+            return out, i1 >= 0
+        a = max(i0, self._offset)
+        b = min(i1, self.last_index)
+        if b >= a:
+            out[a - i0:b - i0 + 1] = self._eta[a - self._offset:b - self._offset + 1]
+        held = i1 > self.last_index
+        if held:
+            out[max(0, self.last_index + 1 - i0):] = self._eta[-1]
+        return out, held
+
+    def _grid_moments(self, j0: int, j1: int) -> tuple[np.ndarray, np.ndarray, bool]:
+        """Moments at grid indices j0..j1 from η over [j0 − n_history, j1 + n_preview]."""
+        i0, i1 = j0 - self.n_history, j1 + self.n_preview
+        eta, held = self._eta_window(i0, i1)
+        stamps = np.arange(i0, i1 + 1) * self.dt
+        table = self.converter.table(stamps, eta)
+        m1, m3 = table.moments(np.arange(j0, j1 + 1) * self.dt)
+        return np.asarray(m1, dtype=float), np.asarray(m3, dtype=float), held
+
+    def excitation(self, t0: float, t1: float) -> tuple[_GridExcitation, bool]:
+        """Moments over ``[t0, t1]`` for the Stepper; True if held η (beyond the last sample) was used."""
+        j0 = int(math.floor(t0 / self.dt + 1e-9))
+        j1 = max(j0 + 1, int(math.ceil(t1 / self.dt - 1e-9)))
+        cache_end = self._cache_start + len(self._m1) - 1
+        if j0 < self._cache_start or j0 > cache_end + 1:  # first use, or a jump: restart the cache
+            self._cache_start, self._m1, self._m3 = j0, [], []
+            cache_end = j0 - 1
+        held = False
+        if j1 > cache_end:
+            m1, m3, held = self._grid_moments(cache_end + 1, j1)
+            if held:  # not cached: recomputed once the samples arrive
+                m1 = np.concatenate((self._m1[j0 - self._cache_start:], m1))
+                m3 = np.concatenate((self._m3[j0 - self._cache_start:], m3))
+                self._trim(j0)
+                return _GridExcitation(np.arange(j0, j1 + 1) * self.dt, m1, m3), True
+            self._m1.extend(m1.tolist())
+            self._m3.extend(m3.tolist())
+        a, b = j0 - self._cache_start, j1 - self._cache_start + 1
+        out = _GridExcitation(np.arange(j0, j1 + 1) * self.dt, np.asarray(self._m1[a:b]), np.asarray(self._m3[a:b]))
+        self._trim(j0)
+        return out, held
+
+    def _trim(self, j0: int) -> None:
+        """Drop cached moments before grid index j0 and η no longer needed by any window."""
+        drop = j0 - self._cache_start
+        if drop > 256:
+            del self._m1[:drop], self._m3[:drop]
+            self._cache_start = j0
+        if self._offset is not None:
+            keep_from = j0 - self.n_history - 1
+            drop = min(keep_from - self._offset, len(self._eta) - 1)
+            if drop > 1024:
+                del self._eta[:drop]
+                self._offset += drop
+
+
+# ---- the coupling's hardware range ----------------------------------------------------------------------
+class CouplingLimiter:
+    """Commands → the c_c applied [N m s]: clamped to [cc_min, cc_max]; non-finite commands rejected (the
+    last applied value held)."""
+
+    def __init__(self, cc_min: float, cc_max: float, cc_initial: float):
+        check_range("coupling_cc_initial", cc_initial, PARAMETERS, ge=cc_min, le=cc_max)
+        self.cc_min, self.cc_max = float(cc_min), float(cc_max)
+        self.applied = float(cc_initial)
+        self.last_command: float | None = None
+        self.received = 0
+        self.rejected = 0
+        self.clamped = 0
+
+    def command(self, value: float) -> bool:
+        """Apply a command; False if it was rejected (non-finite). Clamps are counted."""
+        self.received += 1
+        if not math.isfinite(value):
+            self.rejected += 1
+            return False
+        self.last_command = float(value)
+        applied = min(max(float(value), self.cc_min), self.cc_max)
+        if applied != value:
+            self.clamped += 1
+        self.applied = applied
+        return True
+
+
+# ---- one published sample -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SimSample:
+    """What the node publishes at one control instant. Joint arrays in contract order (φ1, φ3, ψ, θ, ϑ).
+
+    ``effort`` [N m]: the wave excitation moments M1, M3 on the float joints, and on the drive-train joints
+    the torque the magnetic coupling and the generator apply to that coordinate (see docs/simulator.md).
+    """
+
+    time: float  # s
+    positions: np.ndarray  # rad, true
+    velocities: np.ndarray  # rad/s, true
+    effort: np.ndarray  # N m
+    measured_positions: np.ndarray  # rad, quantised + noise
+    measured_velocities: np.ndarray  # rad/s, + noise
+    generator_power: float  # W
+    coupling_cc: float  # N m s, applied over the next period
+    waves_held: bool  # the excitation at this instant used held η
+
+
+def pto_efforts(model, x, coupling_cc: float) -> tuple[float, float, float]:
+    """(ring, spin_axis, flywheel) efforts [N m]: the generalised PTO torques on ψ, θ and ϑ.
+
+    4-DOF: coupling torque M_c = c_c (ϑ̇ − N ψ̇); on the spin axis +M_c, on the ring N·M_c, on the flywheel
+    −M_c; the generator M_g = c_g ω_shaft brakes its shaft (−M_g on the flywheel, option A; −M_g on the spin
+    axis and −N·M_g on the ring, option B). 3-DOF (rigid): −M_g on spin axis and flywheel, −N·M_g on the ring.
+    """
+    N = model.device.gear_ratio
+    mg = model.device.generator_cg * float(model.generator_speed(x))
+    if model.dof == 3:
+        return -N * mg, -mg, -mg
+    mc = float(model.coupling_torque(x, coupling_cc))
+    if model.generator_location == "flywheel":
+        return N * mc, mc, -mc - mg
+    return N * (mc - mg), mc - mg, -mc
+
+
+# ---- the core -------------------------------------------------------------------------------------------
+class SimCore:
+    """Model + state + time + η stream + coupling limiter + sensor model + wait bookkeeping.
+
+    ``model`` is a ``GyroptoModel``; ``stepper`` a ``Stepper`` of it; ``converter`` an
+    ``ElevationExcitation``; ``x0`` the initial state.
+    """
+
+    def __init__(self, config: SimConfig, model, stepper, converter, x0: Sequence[float]):
+        self.config = config
+        self.model = model
+        self.stepper = stepper
+        self.period = config.control_period
+        self.waves = WaveStream(converter, config.wave_sample_period, config.max_abs_elevation)
+        self.coupling = CouplingLimiter(config.coupling_cc_min, config.coupling_cc_max, config.coupling_cc_initial)
+        self.sensors = SensorModel(config.sensor)
+        self.x = np.array(x0, dtype=float)
+        self.period_index = 0  # t = period_index · T
+        self._excitation: _GridExcitation | None = None
+        self._excitation_held = False
+        # lockstep bookkeeping
+        self.commands_since_publish = 0
+        self.command_timeouts = 0
+        self.consecutive_command_timeouts = 0
+        self.free_run_entries = 0
+        self.wave_stalls = 0
+        self.wave_stalled = False
+        self.held_periods = 0  # periods integrated with held η
+        # real-time bookkeeping
+        self.deadline_misses = 0
+        self.missed_periods = 0
+        self._lateness: list[float] = []
+        self.lateness_max = 0.0
+
+    # -- time ------------------------------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Simulation time t [s]."""
+        return self.period_index * self.period
+
+    @property
+    def finished(self) -> bool:
+        d = self.config.duration
+        return d > 0 and self.time >= d - 1e-9
+
+    # -- inputs ----------------------------------------------------------------------------------------
+    def on_wave_sample(self, stamp: float, eta: float) -> bool:
+        ok = self.waves.add(stamp, eta) is None
+        if ok and self.wave_stalled and self.waves.covers(self.time + self.period):
+            self.wave_stalled = False
+        return ok
+
+    def on_command(self, value: float) -> bool:
+        """A ``coupling/cc_command``: clamped or rejected by the limiter; any reply ends a free run."""
+        self.commands_since_publish += 1
+        self.consecutive_command_timeouts = 0
+        return self.coupling.command(value)
+
+    # -- waits (lockstep) ------------------------------------------------------------------------------
+    @property
+    def waves_started(self) -> bool:
+        return self.waves.last_index is not None
+
+    def waves_ready(self) -> bool:
+        """η covers the excitation window of the next period ``[t, t + T]`` (preview included)."""
+        return self.waves.covers(self.time + self.period)
+
+    @property
+    def wait_for_waves(self) -> bool:
+        """Lockstep waits for waves unless the stream is stalled (then it runs on held η until it returns)."""
+        return not self.wave_stalled
+
+    def note_wave_stall(self) -> None:
+        """The waves do not cover the next period (lockstep: not within ``wave_timeout``; real time: not
+        now): stalled, the last η is held until the stream covers the period again. Counts stall events."""
+        if not self.wave_stalled:
+            self.wave_stalls += 1
+        self.wave_stalled = True
+
+    @property
+    def command_arrived(self) -> bool:
+        return self.commands_since_publish > 0
+
+    @property
+    def wait_for_command(self) -> bool:
+        """Lockstep waits for the reply to each sample unless ``command_timeout = 0`` (open loop) or
+        ``command_timeouts_before_free_run`` consecutive timeouts put it into free run."""
+        return (self.config.command_timeout > 0
+                and self.consecutive_command_timeouts < self.config.command_timeouts_before_free_run)
+
+    def note_command_timeout(self) -> None:
+        self.command_timeouts += 1
+        self.consecutive_command_timeouts += 1
+        if self.consecutive_command_timeouts == self.config.command_timeouts_before_free_run:
+            self.free_run_entries += 1
+
+    @property
+    def free_running(self) -> bool:
+        return self.config.command_timeout > 0 and not self.wait_for_command
+
+    # -- real-time pacing ------------------------------------------------------------------------------
+    def note_lateness(self, lateness: float) -> int:
+        """Wall-clock lateness [s] of a period's start; returns the whole periods missed (to catch up)."""
+        self._lateness.append(lateness)
+        if len(self._lateness) > 100000:
+            del self._lateness[:50000]
+        self.lateness_max = max(self.lateness_max, lateness)
+        missed = int(lateness // self.period) if lateness > 0 else 0
+        if missed:
+            self.deadline_misses += 1
+            self.missed_periods += missed
+        return missed
+
+    def lateness_quantile(self, q: float) -> float:
+        return float(np.quantile(self._lateness, q)) if self._lateness else 0.0
+
+    # -- the model -------------------------------------------------------------------------------------
+    def _period_excitation(self):
+        t = self.time
+        ex, held = self.waves.excitation(t, t + self.period)
+        self._excitation, self._excitation_held = ex, held
+        return ex, held
+
+    def sample(self) -> SimSample:
+        """The sample at the current time (the excitation of the coming period is prepared here)."""
+        model, x = self.model, self.x
+        ex, held = self._period_excitation()
+        m1, m3 = ex.moments(self.time)
+        positions = model.joint_positions(x)
+        velocities = model.joint_velocities(x)
+        ring, spin, fly = pto_efforts(model, x, self.coupling.applied)
+        effort = np.array([float(m1), float(m3), ring, spin, fly])
+        mp, mv = self.sensors.measure(positions, velocities)
+        self.commands_since_publish = 0
+        return SimSample(self.time, positions, velocities, effort, mp, mv, float(model.generator_power(x)),
+                         self.coupling.applied, held)
+
+    def step(self) -> None:
+        """Integrate one control period at the applied c_c (the excitation prepared by ``sample``)."""
+        ex, held = self._excitation, self._excitation_held
+        if ex is None:
+            ex, held = self._period_excitation()
+        if held:
+            self.held_periods += 1
+        self.x = self.stepper.advance(self.time, self.x, self.period, self.coupling.applied, ex)
+        self._excitation = None
+        self.period_index += 1
+        if not np.all(np.isfinite(self.x)):
+            raise FloatingPointError(f"the model state is not finite at t = {self.time:.3f} s: {self.x.tolist()}")
+
+    # -- diagnostics -----------------------------------------------------------------------------------
+    def diagnostics(self) -> tuple[int, str, dict[str, Any]]:
+        """(level, message, values) of the simulator's DiagnosticStatus."""
+        w, c = self.waves, self.coupling
+        values = {
+            "mode": self.config.mode,
+            "sim_time": f"{self.time:.3f}",
+            "periods": self.period_index,
+            "control_rate": self.config.control_rate,
+            "dof": self.config.dof,
+            "coupling_cc_applied": c.applied,
+            "commands_received": c.received,
+            "commands_rejected": c.rejected,
+            "commands_clamped": c.clamped,
+            "command_timeouts": self.command_timeouts,
+            "consecutive_command_timeouts": self.consecutive_command_timeouts,
+            "free_running": self.free_running,
+            "wave_samples_received": w.received,
+            "wave_samples_rejected": w.rejected,
+            "wave_rejected_non_finite": w.rejected_non_finite,
+            "wave_rejected_absurd": w.rejected_absurd,
+            "wave_rejected_off_grid": w.rejected_off_grid,
+            "wave_rejected_late": w.rejected_late,
+            "wave_gap_samples": w.gap_samples,
+            "wave_last_stamp": "none" if w.last_stamp is None else f"{w.last_stamp:.3f}",
+            "wave_stalls": self.wave_stalls,
+            "wave_stalled": self.wave_stalled,
+            "held_periods": self.held_periods,
+        }
+        if self.config.mode == "real_time":
+            values.update({
+                "deadline_misses": self.deadline_misses,
+                "missed_periods": self.missed_periods,
+                "lateness_p99_ms": f"{1e3 * self.lateness_quantile(0.99):.3f}",
+                "lateness_max_ms": f"{1e3 * self.lateness_max:.3f}",
+            })
+        problems = []
+        level = OK
+        if not self.waves_started:
+            level, problems = WARN, ["waiting for wave/elevation"]
+        if self.wave_stalled:
+            level = ERROR
+            problems.append("wave stream stalled: holding the last sample")
+        if self.free_running:
+            level = max(level, WARN)
+            problems.append("no commands: running at the held c_c")
+        for count, what in ((w.rejected, "wave samples rejected"), (c.rejected, "commands rejected"),
+                            (c.clamped, "commands clamped"), (self.command_timeouts, "command timeouts"),
+                            (self.deadline_misses, "deadline misses")):
+            if count:
+                level = max(level, WARN)
+                problems.append(f"{count} {what}")
+        return level, "; ".join(problems) if problems else "running", values
+
+
+# ---- building it ----------------------------------------------------------------------------------------
+def build_core(config: SimConfig) -> SimCore:
+    """The core with the device of ``config.device_file``, its hydrodynamics and an ElevationExcitation."""
+    from gyropto_ros.model import ElevationExcitation, GyroptoModel, Stepper, load_device, load_hydrodynamics
+
+    device = load_device(config.device_file)
+    hydro = load_hydrodynamics(device)
+    model = GyroptoModel(device, hydro, dof=config.dof)
+    stepper = Stepper(model, config.control_period / config.substeps)
+    converter = ElevationExcitation(hydro, config.wave_sample_period)
+    x0 = model.initial_state(ring=config.initial_ring, ring_speed=config.initial_ring_speed)
+    return SimCore(config, model, stepper, converter, x0)
