@@ -18,7 +18,8 @@ Conventions (written once):
 - Coupling torque M_c = c_c (ϑ̇ − N ψ̇) (positive opposing ϑ̇): δW = −M_c (δϑ − N δψ). Loss c_c·slip².
 - Hydrodynamic moments (lever coordinates): M1 = −K1 φ1 − A_p φ̈1 − (C_p x_p + D_p φ̇1) + M1_exc,
   M3 = −K3 φ3 − A_y φ̈3 − (C_y x_y + D_y φ̇3) + M3_exc; radiation states x' = A x + B·rate. The added
-  masses A_p, A_y join J1 on the diagonal of the mass matrix.
+  masses A_p, A_y join J1 on the diagonal of the mass matrix; extra linear damping (``damping_pitch``,
+  ``damping_yaw``) is added to D.
 
 State vector x (3-DOF drops ϑ, ϑ̇):
     4-DOF: [φ1, φ3, ψ, ϑ, φ̇1, φ̇3, ψ̇, ϑ̇, x_rad_pitch…, x_rad_yaw…]
@@ -55,9 +56,11 @@ class Radiation:
         return self.B.size
 
     @classmethod
-    def from_state_space(cls, ss) -> Radiation:
+    def from_state_space(cls, ss, damping: float = 0.0) -> Radiation:
+        """From a RadiationStateSpace (or None: no memory) plus extra linear damping [N m s/rad] folded
+        into D."""
         if ss is None:
-            return cls(np.zeros((0, 0)), np.zeros(0), np.zeros(0), 0.0)
+            return cls(np.zeros((0, 0)), np.zeros(0), np.zeros(0), float(damping))
         B = np.asarray(ss.B, dtype=float).reshape(-1)
         n = B.size
         A = np.asarray(ss.A, dtype=float).reshape(n, n)
@@ -65,7 +68,7 @@ class Radiation:
         D = float(np.asarray(ss.D, dtype=float).reshape(-1)[0]) if np.size(ss.D) else 0.0
         if C.size != n:
             raise ValueError(f"radiation C has {C.size} entries, B has {n}")
-        return cls(A, B, C, D)
+        return cls(A, B, C, D + float(damping))
 
 
 class GyroptoModel:
@@ -73,7 +76,8 @@ class GyroptoModel:
 
     ``device``: DeviceParameters; ``hydro``: an object with ``stiffness_pitch`` K1 [N m/rad],
     ``stiffness_yaw`` K3 [N m/rad], ``added_mass_pitch``, ``added_mass_yaw`` [kg m²] and
-    ``radiation_pitch``, ``radiation_yaw`` (RadiationStateSpace or None) in lever coordinates.
+    ``radiation_pitch``, ``radiation_yaw`` (RadiationStateSpace or None) in lever coordinates, and
+    optionally ``damping_pitch``, ``damping_yaw`` [N m s/rad] (extra linear damping, added to D).
     ``dof``: 3 or 4. ``generator_location``: ``flywheel`` or ``spin_shaft`` (4-DOF; None = the device's).
     """
 
@@ -87,8 +91,10 @@ class GyroptoModel:
         self.hydro = hydro
         self.dof = dof
         self.generator_location = location
-        self.rad_pitch = Radiation.from_state_space(getattr(hydro, "radiation_pitch", None))
-        self.rad_yaw = Radiation.from_state_space(getattr(hydro, "radiation_yaw", None))
+        self.rad_pitch = Radiation.from_state_space(getattr(hydro, "radiation_pitch", None),
+                                                    getattr(hydro, "damping_pitch", 0.0))
+        self.rad_yaw = Radiation.from_state_space(getattr(hydro, "radiation_yaw", None),
+                                                  getattr(hydro, "damping_yaw", 0.0))
         self.n_mech = 2 * (dof)
         self.n_states = self.n_mech + self.rad_pitch.n + self.rad_yaw.n
         d = device
