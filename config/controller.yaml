@@ -1,3 +1,37 @@
-# ROS parameters of controller_node (keyed by node name, any namespace).
+# ROS parameters of controller_node (keyed by node name, any namespace). The pure ControllerConfig
+# (gyropto_ros/control/config.py) loads the same file: one source of truth. Units SI; see docs/control.md.
 /**/controller_node:
-  ros__parameters: {}
+  ros__parameters:
+    # --- node shell ---
+    autostart: true                  # configure + activate at start-up, so `ros2 run` alone works
+    joint_names: [float_pitch, float_yaw, ring, spin_axis, flywheel]  # the rig's names, contract order
+    command_output: float64          # float64 (std_msgs/Float64) | float64_multi_array (ros2_control)
+    command_topic: ""                # "" = coupling/cc_command; e.g. /coupling_controller/commands
+    watchdog_period: 0.02            # [s] watchdog timer period
+    # --- coupling range and defaults [N m s] ---
+    coupling_cc_min: 0.005           # PLACEHOLDER hardware range of the magnetic coupling
+    coupling_cc_max: 0.2             # PLACEHOLDER
+    coupling_cc_safe: 0.052          # seed value: the passive device keeps sync with it
+    coupling_cc_nominal: 0.052       # centre of the semi-active law
+    coupling_cc_rate_max: 0.05       # [N m s / s] PLACEHOLDER slew limit of the coupling driver
+    # --- semi-active law (docs/control.md) ---
+    law_deficit_gain: 1.0            # c_c change per unit relative speed deficit, in units of nominal
+    law_slip_gain: 0.0               # c_c change per unit slip-ratio excess, in units of nominal
+    law_fast_time: 0.5               # [s] low-pass of |θ̇| (removes the 2ω ripple)
+    law_slow_time: 20.0              # [s] synchronous reference speed
+    law_deadband: 0.002              # [N m s] play (hysteresis) half-width
+    law_min_speed: 10.0              # [rad/s] below this flywheel speed: safe c_c
+    law_slip_std_max: 1.0            # [rad/s] the law acts only on estimates this good
+    # --- watchdog and time [s] ---
+    watchdog_timeout: 0.1            # stale after this long without a measurement
+    time_jump_forward: 1.0           # a forward gap beyond this re-initialises the estimator
+    # --- estimator: encoders ---
+    counts_per_rev: 4096.0           # PLACEHOLDER encoder resolution (spin axis, flywheel)
+    encoder_noise: 1.0e-4            # [rad] PLACEHOLDER noise on top of quantisation
+    # --- estimator: rig model (the controller's own numbers, never the simulator's code) ---
+    inertia_flywheel_polar: 0.10     # Jp [kg m²] PLACEHOLDER
+    generator_cg: 8.0e-4             # c_g [N m s] PLACEHOLDER (the calibration of PHYSICS §7)
+    spin_axis_jerk_density: 100.0   # [rad²/s⁵] PLACEHOLDER process noise (tuned, docs/control.md)
+    flywheel_accel_density: 0.03     # [rad²/s³] PLACEHOLDER process noise (gyroscopic u̇ term)
+    initial_speed_std: 100.0         # [rad/s] prior at (re)initialisation
+    initial_accel_std: 100.0         # [rad/s²] prior at (re)initialisation

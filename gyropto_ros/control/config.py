@@ -1,0 +1,133 @@
+"""``ControllerConfig``: the controller's parameters, loaded from ``config/controller.yaml``.
+
+The file is a ROS parameter file (``/**/controller_node: ros__parameters: {...}``) so that the node and the
+pure core read the same values: one source of truth. Keys are flat (ROS parameter names). The keys of the
+node shell only (joint names, command output, autostart) are listed in ``NODE_PARAMETERS``; everything else
+belongs to ``ControllerConfig`` and is validated here, with errors that name the file, the key, the value
+and the allowed range.
+
+Units: c_c [N m s], rates [N m s / s], times [s], angles [rad], speeds [rad/s], inertias [kg m²],
+noise densities as stated per key.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, fields
+from typing import Any, Mapping
+
+from gyropto_ros.config import ConfigError, check_range, load_yaml, number
+
+CONFIG_FILE = "controller.yaml"
+NODE_KEY = "/**/controller_node"
+
+COMMAND_OUTPUTS = ("float64", "float64_multi_array")
+
+# Parameters of the node shell (not of the pure controller), with their defaults.
+NODE_PARAMETERS: dict[str, Any] = {
+    "autostart": True,
+    "joint_names": ["float_pitch", "float_yaw", "ring", "spin_axis", "flywheel"],
+    "command_output": "float64",
+    "command_topic": "",  # "" = the contract's coupling/cc_command; e.g. /coupling_controller/commands
+    "watchdog_period": 0.02,
+}
+
+
+@dataclass(frozen=True)
+class ControllerConfig:
+    """Everything the pure controller needs; values come from ``config/controller.yaml`` only (no defaults
+    here: one source of truth). See docs/control.md for the meaning of each gain."""
+
+    # hardware range and defaults of the coupling [N m s]
+    coupling_cc_min: float
+    coupling_cc_max: float
+    coupling_cc_safe: float
+    coupling_cc_nominal: float
+    coupling_cc_rate_max: float  # [N m s / s]
+    # semi-active law (docs/control.md)
+    law_deficit_gain: float  # c_c change per unit relative ring-speed deficit, in units of nominal
+    law_slip_gain: float  # c_c change per unit slip ratio excess, in units of nominal
+    law_fast_time: float  # [s] low-pass of the spin-axis speed (removes the 2ω ripple)
+    law_slow_time: float  # [s] low-pass giving the synchronous reference speed
+    law_deadband: float  # [N m s] hysteresis: the target moves only by more than this
+    law_min_speed: float  # [rad/s] below this flywheel speed the law holds the safe c_c
+    law_slip_std_max: float  # [rad/s] the law acts only on estimates better than this
+    # watchdog and time handling [s]
+    watchdog_timeout: float
+    time_jump_forward: float
+    # estimator: encoders
+    counts_per_rev: float
+    encoder_noise: float  # [rad] standard deviation on top of quantisation
+    # estimator: rig model (placeholders of the rig, not the simulator's code)
+    inertia_flywheel_polar: float  # Jp [kg m²]
+    generator_cg: float  # c_g [N m s]
+    spin_axis_jerk_density: float  # white-jerk spectral density of θ [rad²/s⁵]
+    flywheel_accel_density: float  # white-acceleration density of ϑ̇ beyond the model [rad²/s³]
+    initial_speed_std: float  # [rad/s] prior of the speeds at (re)initialisation
+    initial_accel_std: float  # [rad/s²] prior of the spin-axis acceleration
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self, source: str | None = None) -> None:
+        src = source or f"config/{CONFIG_FILE}"
+        for f in fields(self):
+            v = getattr(self, f.name)
+            number({f.name: v}, f.name, src)  # finite number
+        pos = ("coupling_cc_rate_max", "law_fast_time", "law_slow_time", "law_min_speed", "law_slip_std_max",
+               "watchdog_timeout", "time_jump_forward", "counts_per_rev", "inertia_flywheel_polar",
+               "spin_axis_jerk_density", "flywheel_accel_density", "initial_speed_std", "initial_accel_std")
+        for key in pos:
+            check_range(key, getattr(self, key), src, gt=0.0)
+        for key in ("coupling_cc_min", "law_deadband", "encoder_noise", "generator_cg"):
+            check_range(key, getattr(self, key), src, ge=0.0)
+        if not self.coupling_cc_max > self.coupling_cc_min:
+            raise ConfigError(f"coupling_cc_max = {self.coupling_cc_max} in {src}: must be > coupling_cc_min "
+                              f"({self.coupling_cc_min})")
+        for key in ("coupling_cc_safe", "coupling_cc_nominal"):
+            check_range(key, getattr(self, key), src, ge=self.coupling_cc_min, le=self.coupling_cc_max)
+        if not self.law_slow_time > self.law_fast_time:
+            raise ConfigError(f"law_slow_time = {self.law_slow_time} in {src}: must be > law_fast_time "
+                              f"({self.law_fast_time})")
+        if not self.time_jump_forward > self.watchdog_timeout:
+            raise ConfigError(f"time_jump_forward = {self.time_jump_forward} in {src}: must be > "
+                              f"watchdog_timeout ({self.watchdog_timeout})")
+        check_range("law_deadband", self.law_deadband, src, lt=self.coupling_cc_max - self.coupling_cc_min)
+
+    @classmethod
+    def keys(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+    @classmethod
+    def from_mapping(cls, values: Mapping[str, Any], source: str | None = None) -> "ControllerConfig":
+        """Build from flat parameters; node-shell keys are ignored, unknown keys are errors."""
+        src = source or f"config/{CONFIG_FILE}"
+        known = set(cls.keys())
+        unknown = sorted(k for k in values if k not in known and k not in NODE_PARAMETERS)
+        if unknown:
+            raise ConfigError(f"unknown parameter(s) {', '.join(unknown)} in {src}: known are "
+                              f"{', '.join(sorted(known | set(NODE_PARAMETERS)))}")
+        obj = cls.__new__(cls)  # bypass __post_init__ so that errors name this source
+        for f in fields(cls):
+            object.__setattr__(obj, f.name, number(values, f.name, src))
+        obj.validate(src)
+        return obj
+
+    def replace(self, source: str | None = None, **changes) -> "ControllerConfig":
+        """A validated copy with ``changes`` (e.g. gains set at run time)."""
+        merged = {**dataclasses.asdict(self), **changes}
+        return ControllerConfig.from_mapping(merged, source)
+
+
+def node_parameters(path: str = CONFIG_FILE) -> dict[str, Any]:
+    """The ``ros__parameters`` mapping of ``controller_node`` in ``path`` (all keys, core and node)."""
+    data = load_yaml(path)
+    node = data.get(NODE_KEY)
+    if not isinstance(node, Mapping) or not isinstance(node.get("ros__parameters"), Mapping):
+        raise ConfigError(f"'{NODE_KEY}: ros__parameters' missing in {path}")
+    return dict(node["ros__parameters"])
+
+
+def load_controller_config(path: str = CONFIG_FILE) -> ControllerConfig:
+    """``ControllerConfig`` from the controller's ROS parameter file (default ``config/controller.yaml``)."""
+    return ControllerConfig.from_mapping(node_parameters(path), f"config/{path}" if path == CONFIG_FILE else path)

@@ -1,0 +1,184 @@
+"""Slip estimator: a linear time-varying Kalman filter (filterpy) on the encoder angles.
+
+State ``x = [θ, θ̇, θ̈, ϑ, ϑ̇]``: spin-axis angle, speed and acceleration, flywheel angle and speed
+[rad, rad/s, rad/s²]. Measurements: the spin-axis and flywheel encoder angles ``z = [θ, ϑ]`` [rad].
+
+Process model (continuous time, PHYSICS §3 flywheel equation with the gyroscopic ``u̇`` term unmodelled):
+
+    θ⃛ = w_θ                                   white jerk, density ``spin_axis_jerk_density`` [rad²/s⁵]
+    ϑ̈ = −(c_c (ϑ̇ − θ̇) + c_g ϑ̇) / Jp + w_ϑ      c_c = the *applied* coupling, density
+                                                ``flywheel_accel_density`` [rad²/s³]
+
+It is discretised exactly for each sample interval (Van Loan), so irregular sample times and gaps are
+just longer predictions ("predict-only through gaps"). Encoder noise: quantisation ``(2π/counts)²/12``
+plus ``encoder_noise²``. Angles: the innovation is wrapped to (−π, π], so encoders that report wrapped
+angles and encoders that count on are handled alike; this needs the motion between samples to be
+predicted to better than π (a re-initialisation is forced when the predicted angle spread exceeds
+``AMBIGUOUS_ANGLE_STD``). Slip ``ϑ̇ − θ̇`` [rad/s] and its variance follow from the state and covariance.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from filterpy.kalman import KalmanFilter
+
+from gyropto_ros.control.config import ControllerConfig
+
+N_STATES = 5
+SPIN_ANGLE, SPIN_SPEED, SPIN_ACCEL, FLY_ANGLE, FLY_SPEED = range(N_STATES)
+AMBIGUOUS_ANGLE_STD = math.pi / 3  # [rad] beyond this a wrapped innovation may pick the wrong turn
+_H = np.array([[1.0, 0, 0, 0, 0], [0, 0, 0, 1.0, 0]])
+_TAYLOR_ORDER = 8
+
+
+def wrap(angle):
+    """Angle(s) wrapped to [−π, π) [rad]."""
+    return (np.asarray(angle) + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _expm(m: np.ndarray, norm: float) -> np.ndarray:
+    """exp(m) by scaling and squaring of a Taylor series; ``norm`` decides the scaling (for Van Loan's
+    block matrix this is the norm of the dynamics block only: the noise block enters linearly)."""
+    squarings = max(0, int(math.ceil(math.log2(norm / 0.25)))) if norm > 0.25 else 0
+    a = m / (2.0**squarings)
+    eye = np.eye(m.shape[0])
+    out = eye + a / _TAYLOR_ORDER
+    for k in range(_TAYLOR_ORDER - 1, 0, -1):
+        out = eye + (a @ out) / k
+    for _ in range(squarings):
+        out = out @ out
+    return out
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What the controller knows about the speeds [rad/s] and their variances [rad²/s²]."""
+
+    spin_axis_speed: float
+    flywheel_speed: float
+    slip: float
+    spin_axis_speed_variance: float
+    flywheel_speed_variance: float
+    slip_variance: float
+
+    @property
+    def slip_std(self) -> float:
+        return math.sqrt(max(self.slip_variance, 0.0))
+
+
+class SlipEstimator:
+    """Kalman filter on encoder angles; see the module docstring. ``step`` once per measurement."""
+
+    def __init__(self, config: ControllerConfig):
+        self.kf = KalmanFilter(dim_x=N_STATES, dim_z=2)
+        self.kf.H = _H.copy()
+        self.configure(config)
+        self.stamp: float | None = None
+        self.nis: float = float("nan")
+        self._cache_key = None
+        self._cache = None
+
+    def configure(self, config: ControllerConfig) -> None:
+        """Take new noise and rig parameters; the state is kept."""
+        self.config = config
+        q = 2.0 * math.pi / config.counts_per_rev
+        r = q * q / 12.0 + config.encoder_noise**2
+        self.kf.R = np.diag([r, r])
+        self._cache_key = None
+
+    @property
+    def initialised(self) -> bool:
+        return self.stamp is not None
+
+    def reset(self) -> None:
+        """Forget everything: the next measurement initialises the filter."""
+        self.stamp = None
+        self.nis = float("nan")
+
+    def _initialise(self, stamp: float, spin_axis: float, flywheel: float) -> None:
+        c = self.config
+        self.kf.x = np.array([[wrap(spin_axis)], [0.0], [0.0], [wrap(flywheel)], [0.0]])
+        r = self.kf.R[0, 0]
+        self.kf.P = np.diag([r, c.initial_speed_std**2, c.initial_accel_std**2, r, c.initial_speed_std**2])
+        self.stamp = stamp
+        self.nis = float("nan")
+
+    def transition(self, dt: float, coupling_cc: float) -> tuple[np.ndarray, np.ndarray]:
+        """Exact discretisation (F, Q) over ``dt`` [s] with the applied ``coupling_cc`` [N m s]."""
+        key = (dt, coupling_cc)
+        if key == self._cache_key:
+            return self._cache
+        c = self.config
+        jp = c.inertia_flywheel_polar
+        a = np.zeros((N_STATES, N_STATES))
+        a[SPIN_ANGLE, SPIN_SPEED] = 1.0
+        a[SPIN_SPEED, SPIN_ACCEL] = 1.0
+        a[FLY_ANGLE, FLY_SPEED] = 1.0
+        a[FLY_SPEED, SPIN_SPEED] = coupling_cc / jp
+        a[FLY_SPEED, FLY_SPEED] = -(coupling_cc + c.generator_cg) / jp
+        qc = np.zeros((N_STATES, N_STATES))
+        qc[SPIN_ACCEL, SPIN_ACCEL] = c.spin_axis_jerk_density
+        qc[FLY_SPEED, FLY_SPEED] = c.flywheel_accel_density
+        m = np.zeros((2 * N_STATES, 2 * N_STATES))
+        m[:N_STATES, :N_STATES] = -a * dt
+        m[:N_STATES, N_STATES:] = qc * dt
+        m[N_STATES:, N_STATES:] = a.T * dt
+        e = _expm(m, float(np.abs(a).sum(axis=0).max() * dt))
+        f = e[N_STATES:, N_STATES:].T
+        qd = f @ e[:N_STATES, N_STATES:]
+        qd = 0.5 * (qd + qd.T)
+        self._cache_key, self._cache = key, (f, qd)
+        return f, qd
+
+    def step(self, stamp: float, spin_axis: float, flywheel: float, coupling_cc: float) -> str | None:
+        """Predict to ``stamp`` [s] (from the last one) with the applied ``coupling_cc`` [N m s] over the
+        interval, then update with the encoder angles [rad]. Returns a reason string when the filter
+        (re)initialised instead, else None. Stamps must not go back (the controller checks)."""
+        if self.stamp is None:
+            self._initialise(stamp, spin_axis, flywheel)
+            return "initialised"
+        dt = stamp - self.stamp
+        kf = self.kf
+        if dt > 0.0:
+            f, qd = self.transition(dt, coupling_cc)
+            kf.predict(F=f, Q=qd)
+        if max(kf.P[SPIN_ANGLE, SPIN_ANGLE], kf.P[FLY_ANGLE, FLY_ANGLE]) > AMBIGUOUS_ANGLE_STD**2:
+            self._initialise(stamp, spin_axis, flywheel)
+            return "angle ambiguous after a gap"
+        hx = np.array([kf.x[SPIN_ANGLE, 0], kf.x[FLY_ANGLE, 0]])
+        innovation = wrap(np.array([spin_axis, flywheel]) - hx)
+        kf.update((hx + innovation).reshape(2, 1))
+        y = kf.y[:, 0]
+        self.nis = float(y @ kf.SI @ y)
+        kf.x[SPIN_ANGLE, 0] = wrap(kf.x[SPIN_ANGLE, 0])
+        kf.x[FLY_ANGLE, 0] = wrap(kf.x[FLY_ANGLE, 0])
+        self.stamp = stamp
+        if not (np.all(np.isfinite(kf.x)) and np.all(np.isfinite(kf.P))):
+            self._initialise(stamp, spin_axis, flywheel)
+            return "filter diverged"
+        return None
+
+    def estimate(self) -> Estimate:
+        if self.stamp is None:
+            nan = float("nan")
+            return Estimate(nan, nan, nan, nan, nan, nan)
+        x, p = self.kf.x[:, 0], self.kf.P
+        return Estimate(
+            spin_axis_speed=float(x[SPIN_SPEED]),
+            flywheel_speed=float(x[FLY_SPEED]),
+            slip=float(x[FLY_SPEED] - x[SPIN_SPEED]),
+            spin_axis_speed_variance=float(p[SPIN_SPEED, SPIN_SPEED]),
+            flywheel_speed_variance=float(p[FLY_SPEED, FLY_SPEED]),
+            slip_variance=float(p[FLY_SPEED, FLY_SPEED] + p[SPIN_SPEED, SPIN_SPEED] - 2 * p[FLY_SPEED, SPIN_SPEED]),
+        )
+
+    @property
+    def state(self) -> np.ndarray:
+        return self.kf.x[:, 0].copy()
+
+    @property
+    def covariance(self) -> np.ndarray:
+        return self.kf.P.copy()

@@ -1,0 +1,92 @@
+"""The semi-active c_c law (idea and gains: docs/control.md; physics: PHYSICS §6, the c_c window).
+
+Inputs: the estimate (spin-axis speed θ̇, flywheel speed ϑ̇, slip ϑ̇ − θ̇, slip variance) and the time.
+Two filtered signals of the spin-axis speed magnitude |θ̇|:
+
+- ``fast`` (time constant ``law_fast_time``): removes the 2ω ripple of the ring,
+- ``reference`` (``law_slow_time``): the synchronous speed the device has been holding,
+
+give the relative *speed deficit* ``e = (reference − fast) / reference`` (> 0: the ring is falling behind
+its synchronous speed, the first sign of losing sync). The *slip excess* ``r = |slip|/|ϑ̇| − c_g/(c_c+c_g)``
+is the slip ratio beyond the steady-state one (PHYSICS §3). The raw target is
+
+    target = coupling_cc_nominal · (1 + law_deficit_gain · e + law_slip_gain · r)
+
+clamped to [coupling_cc_min, coupling_cc_max]. A play (backlash) operator of half-width ``law_deadband``
+holds the target against small wiggles (no chattering), and the command follows the held target at
+most ``coupling_cc_rate_max`` per second. When the estimate is not trusted (slip std above
+``law_slip_std_max``) or the flywheel is slower than ``law_min_speed`` (not synchronised, spinning up),
+the target is the safe ``coupling_cc_safe``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from gyropto_ros.control.config import ControllerConfig
+from gyropto_ros.control.estimator import Estimate
+
+
+@dataclass
+class LawState:
+    fast: float = float("nan")
+    reference: float = float("nan")
+    held: float = float("nan")
+    stamp: float | None = None
+    terms: dict = field(default_factory=dict)
+
+
+class CouplingLaw:
+    """Maps estimates to a c_c target; the rate limit lives in ``limit`` so every command path uses it."""
+
+    def __init__(self, config: ControllerConfig):
+        self.config = config
+        self.state = LawState()
+
+    def reset(self) -> None:
+        """Forget the speed filters (after an estimator re-initialisation); the held target is kept."""
+        held = self.state.held
+        self.state = LawState(held=held)
+
+    def target(self, stamp: float, estimate: Estimate) -> float:
+        """The held c_c target [N m s] for this estimate at ``stamp`` [s]."""
+        c, s = self.config, self.state
+        if math.isnan(s.held):
+            s.held = c.coupling_cc_safe
+        trusted = (math.isfinite(estimate.slip_variance) and estimate.slip_std <= c.law_slip_std_max
+                   and abs(estimate.flywheel_speed) >= c.law_min_speed)
+        if not trusted:
+            s.fast = s.reference = float("nan")
+            s.stamp = stamp
+            s.terms = {"trusted": False}
+            return self._play(c.coupling_cc_safe)
+        speed = abs(estimate.spin_axis_speed)
+        if math.isnan(s.fast) or s.stamp is None:
+            s.fast = s.reference = speed
+        else:
+            dt = max(stamp - s.stamp, 0.0)
+            s.fast += min(dt / c.law_fast_time, 1.0) * (speed - s.fast)
+            s.reference += min(dt / c.law_slow_time, 1.0) * (s.fast - s.reference)
+        s.stamp = stamp
+        deficit = (s.reference - s.fast) / s.reference if s.reference > 0 else 0.0
+        cc_now = s.held
+        steady = c.generator_cg / (cc_now + c.generator_cg) if cc_now + c.generator_cg > 0 else 0.0
+        excess = abs(estimate.slip) / abs(estimate.flywheel_speed) - steady
+        raw = c.coupling_cc_nominal * (1.0 + c.law_deficit_gain * deficit + c.law_slip_gain * excess)
+        s.terms = {"trusted": True, "deficit": deficit, "slip_excess": excess, "raw_target": raw}
+        return self._play(raw)
+
+    def _play(self, raw: float) -> float:
+        c, s = self.config, self.state
+        raw = min(max(raw, c.coupling_cc_min), c.coupling_cc_max)
+        s.held = min(max(s.held, raw - c.law_deadband), raw + c.law_deadband)
+        s.held = min(max(s.held, c.coupling_cc_min), c.coupling_cc_max)
+        return s.held
+
+    def limit(self, previous: float, target: float, dt: float) -> float:
+        """``previous`` moved toward ``target`` by at most ``coupling_cc_rate_max · dt`` and clamped [N m s]."""
+        c = self.config
+        step = c.coupling_cc_rate_max * max(dt, 0.0)
+        out = previous + min(max(target - previous, -step), step)
+        return min(max(out, c.coupling_cc_min), c.coupling_cc_max)

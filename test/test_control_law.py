@@ -1,0 +1,85 @@
+"""The semi-active c_c law (gyropto_ros/control/law.py): directions, gating, play, rate limit."""
+
+import math
+
+import numpy as np
+import pytest
+
+from gyropto_ros.control import Estimate, load_controller_config
+from gyropto_ros.control.law import CouplingLaw
+
+CONFIG = load_controller_config()
+
+
+def estimate(spin=-70.0, fly=-69.0, slip_var=1e-4):
+    return Estimate(spin, fly, fly - spin, 1e-4, 1e-4, slip_var)
+
+
+def settle(law, spin=-70.0, fly=-69.0, seconds=60.0, dt=0.005, t0=0.0):
+    t = t0
+    out = None
+    for _ in range(int(seconds / dt)):
+        out = law.target(t, estimate(spin, fly))
+        t += dt
+    return out, t
+
+
+@pytest.mark.parametrize("gain", [1.5, -1.5])
+def test_speed_deficit_moves_the_target_by_the_sign_of_the_deficit_gain(gain):
+    """The ring falling 10 % below its synchronous speed moves the target up for a positive
+    law_deficit_gain and down for a negative one, by nominal·gain·deficit (within the play)."""
+    cfg = CONFIG.replace(law_deficit_gain=gain, law_slip_gain=0.0)
+    law = CouplingLaw(cfg)
+    steady, t = settle(law)
+    assert steady == pytest.approx(cfg.coupling_cc_nominal, abs=cfg.law_deadband + 1e-9)
+    slow, t = settle(law, spin=-63.0, fly=-62.1, seconds=3 * cfg.law_fast_time, t0=t)
+    deficit = law.state.terms["deficit"]
+    assert 0.05 < deficit < 0.1
+    expected = cfg.coupling_cc_nominal * (1 + gain * deficit)
+    assert slow == pytest.approx(expected, abs=cfg.law_deadband + 1e-9)
+    assert (slow - steady) * gain > 0
+
+
+def test_slip_excess_raises_the_target_for_a_positive_slip_gain():
+    cfg = CONFIG.replace(law_deficit_gain=0.0, law_slip_gain=2.0)
+    law = CouplingLaw(cfg)
+    steady_slip = cfg.generator_cg / (cfg.coupling_cc_nominal + cfg.generator_cg) * 70.0
+    base, t = settle(law, spin=-70.0, fly=-70.0 + steady_slip)
+    assert base == pytest.approx(cfg.coupling_cc_nominal, abs=cfg.law_deadband + 1e-6)
+    high, _ = settle(law, spin=-70.0, fly=-70.0 + steady_slip + 3.5, seconds=1.0, t0=t)
+    assert high > base + cfg.law_deadband
+
+
+def test_untrusted_estimate_or_slow_flywheel_targets_the_safe_cc():
+    cfg = CONFIG.replace(law_deficit_gain=3.0, coupling_cc_nominal=0.1)
+    law = CouplingLaw(cfg)
+    settle(law)
+    assert law.target(100.0, estimate(slip_var=(2 * cfg.law_slip_std_max) ** 2)) == pytest.approx(
+        cfg.coupling_cc_safe, abs=cfg.law_deadband + 1e-9)
+    law = CouplingLaw(cfg)
+    assert law.target(0.0, estimate(spin=-1.0, fly=-0.5)) == pytest.approx(cfg.coupling_cc_safe,
+                                                                            abs=cfg.law_deadband + 1e-9)
+
+
+def test_play_holds_the_target_against_wiggles_smaller_than_the_deadband():
+    """Speed noise that moves the raw target by less than ±deadband leaves the held target constant."""
+    cfg = CONFIG.replace(law_deficit_gain=1.0, law_deadband=0.004)
+    law = CouplingLaw(cfg)
+    _, t = settle(law)
+    rng = np.random.default_rng(1)
+    held = []
+    for _ in range(2000):
+        held.append(law.target(t, estimate(spin=-70.0 * (1 + 0.02 * rng.standard_normal()))))
+        t += 0.005
+    assert np.ptp(held) <= 2 * cfg.law_deadband + 1e-12
+    assert np.count_nonzero(np.diff(held)) < 100  # not chattering
+
+
+def test_rate_limit_caps_the_step_and_clamps_to_the_range():
+    law = CouplingLaw(CONFIG)
+    r = CONFIG.coupling_cc_rate_max
+    assert law.limit(0.05, 0.2, 0.01) == pytest.approx(0.05 + r * 0.01)
+    assert law.limit(0.05, 0.0, 0.01) == pytest.approx(0.05 - r * 0.01)
+    assert law.limit(0.05, 0.06, -1.0) == 0.05
+    assert law.limit(10.0, 10.0, 1.0) == CONFIG.coupling_cc_max
+    assert not math.isnan(law.limit(0.05, 0.05, 0.0))
