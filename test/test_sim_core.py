@@ -172,11 +172,13 @@ def test_diagnostics_ok_when_running_clean_and_warn_before_the_first_wave():
     assert core.diagnostics()[0] == OK
 
 
-def test_real_time_lateness_of_more_than_a_period_counts_missed_periods():
+def test_real_time_lateness_of_more_than_a_period_is_a_deadline_miss():
     core = make_core(mode="real_time")
-    assert core.note_lateness(0.0002) == 0
-    assert core.note_lateness(0.012) == 2
-    assert core.deadline_misses == 1 and core.missed_periods == 2
+    assert not core.note_lateness(0.0002)
+    assert not core.note_lateness(0.0049)
+    assert core.note_lateness(0.012)
+    assert core.deadline_misses == 1
+    assert core.lateness_quantile(0.5) == pytest.approx(0.0049)
     assert core.diagnostics()[2]["lateness_max_ms"] == "12.000"
 
 

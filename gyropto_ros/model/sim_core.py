@@ -28,11 +28,13 @@ from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from gyropto_ros.config import ConfigError, check_range, choice, number
+from gyropto_ros.config import ConfigError, check_range, choice, config_path, load_yaml, number, section
 from gyropto_ros.model.sensors import SensorConfig, SensorModel
 
 MODES = ("lockstep", "real_time")
 PARAMETERS = "sim_node parameters"
+PARAMETERS_FILE = "sim.yaml"  # in config/: the node's parameters, also its defaults
+NODE_KEY = "/**/sim_node"
 JOINTS = 5  # float_pitch, float_yaw, ring, spin_axis, flywheel (io/contract.JOINT_NAMES)
 GRID_TOLERANCE = 1e-6  # s: how far a stamp may sit from the sample grid
 
@@ -115,7 +117,7 @@ class SimConfig:
 
         def seq(key):
             v = values.get(key)
-            if not isinstance(v, (list, tuple)) or len(v) != JOINTS:
+            if isinstance(v, (str, bytes)) or not hasattr(v, "__len__") or len(v) != JOINTS:
                 raise ConfigError(f"{key} = {v!r} in {source}: must be a list of {JOINTS} numbers "
                                   "(float_pitch, float_yaw, ring, spin_axis, flywheel)")
             return tuple(v)
@@ -399,7 +401,6 @@ class SimCore:
         self.held_periods = 0  # periods integrated with held η
         # real-time bookkeeping
         self.deadline_misses = 0
-        self.missed_periods = 0
         self._lateness: list[float] = []
         self.lateness_max = 0.0
 
@@ -470,20 +471,24 @@ class SimCore:
         return self.config.command_timeout > 0 and not self.wait_for_command
 
     # -- real-time pacing ------------------------------------------------------------------------------
-    def note_lateness(self, lateness: float) -> int:
-        """Wall-clock lateness [s] of a period's start; returns the whole periods missed (to catch up)."""
+    def note_lateness(self, lateness: float) -> bool:
+        """Wall-clock lateness [s] of a sample's publication after its deadline; more than one period late is a
+        deadline miss (counted; the loop then catches up without waiting)."""
         self._lateness.append(lateness)
         if len(self._lateness) > 100000:
             del self._lateness[:50000]
         self.lateness_max = max(self.lateness_max, lateness)
-        missed = int(lateness // self.period) if lateness > 0 else 0
+        missed = lateness > self.period
         if missed:
             self.deadline_misses += 1
-            self.missed_periods += missed
         return missed
 
     def lateness_quantile(self, q: float) -> float:
         return float(np.quantile(self._lateness, q)) if self._lateness else 0.0
+
+    def warm_up(self) -> None:
+        """One throw-away integration (loads the compiled kernel) so the first period is not late."""
+        self.stepper.advance(self.time, self.x.copy(), self.period, self.coupling.applied, None)
 
     # -- the model -------------------------------------------------------------------------------------
     def _period_excitation(self):
@@ -551,7 +556,6 @@ class SimCore:
         if self.config.mode == "real_time":
             values.update({
                 "deadline_misses": self.deadline_misses,
-                "missed_periods": self.missed_periods,
                 "lateness_p99_ms": f"{1e3 * self.lateness_quantile(0.99):.3f}",
                 "lateness_max_ms": f"{1e3 * self.lateness_max:.3f}",
             })
@@ -572,6 +576,27 @@ class SimCore:
                 level = max(level, WARN)
                 problems.append(f"{count} {what}")
         return level, "; ".join(problems) if problems else "running", values
+
+
+def parameter_defaults(device_file: str | None = None, path: str = PARAMETERS_FILE) -> dict[str, Any]:
+    """The node's parameter defaults: ``ros__parameters`` of ``config/sim.yaml`` plus, from the device file
+    (``device_file`` or the one sim.yaml names), ``coupling_cc_initial`` = its ``pto.coupling_cc``,
+    ``initial_ring`` = ``calibration.initial_ring`` and ``initial_ring_speed`` = ``calibration.initial_ring_speed``
+    × ω0 of the calibration's harmonic sea [rad/s] (the batch default)."""
+    from gyropto_ros.model.parameters import load_device
+    from gyropto_ros.waves import load_sea_state
+
+    p = config_path(path)
+    data = load_yaml(p)
+    params = dict(section(section(data, NODE_KEY, str(p)), "ros__parameters", str(p)))
+    if device_file is not None:
+        params["device_file"] = device_file
+    device = load_device(params.get("device_file", "gyropto.yaml"))
+    cal = device.calibration
+    params.setdefault("coupling_cc_initial", device.coupling_cc)
+    params.setdefault("initial_ring", cal.initial_ring)
+    params.setdefault("initial_ring_speed", cal.initial_ring_speed * load_sea_state(cal.harmonic_sea).peak_frequency)
+    return params
 
 
 # ---- building it ----------------------------------------------------------------------------------------
