@@ -1,14 +1,166 @@
-"""wave_node: skeleton (foundation). Replaced by the wave node issue."""
+"""wave_node: publishes a sea state's free-surface elevation η on ``wave/elevation``, ahead of the clock.
 
+Parameters (docs/interfaces.md, "wave_node"; defaults in config/wave.yaml) → the pure source
+(``waves.load_sea_state`` or ``waves.MeasuredRecord``) and ``waves.SampleStream`` → on each /clock
+(use_sim_time) or timer tick (wall clock) the stream says which samples to publish → publishers:
+``geometry_msgs/PointStamped`` (``point.z`` = η [m], positive up, at the float reference point;
+``header.stamp`` = the time the sample applies), the latched JSON description, /diagnostics.
+"""
+
+from __future__ import annotations
+
+import json
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PointStamped
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.time import Time
+from rosgraph_msgs.msg import Clock as ClockMsg
+from std_msgs.msg import String
 
-from gyropto_ros.io.contract import NAMESPACE
-from gyropto_ros.io.node_support import run_node
+from gyropto_ros.config import ConfigError, config_path
+from gyropto_ros.io import contract
+from gyropto_ros.io.node_support import declare, diagnostic_array, run_node, status
+from gyropto_ros.waves import DEFAULT_PRESET, MeasuredRecord, load_sea_state
+from gyropto_ros.waves.record import METHODS
+from gyropto_ros.waves.stream import NS, SampleStream
+
+DEFAULTS = {
+    "preset": DEFAULT_PRESET,  # a name of config/sea_states.yaml
+    "seed": -1,  # overrides a spectral preset's seed; -1 = the preset's own
+    "sample_rate": 50.0,  # Hz
+    "preview_horizon": 8.0,  # s: samples lead the clock by this much
+    "history": 0.0,  # s of past sent at a (re)start
+    "start_time": 0.0,  # s: sea time of the first sample
+    "record_csv": "",  # a measured (t, η) CSV instead of a preset
+    "record_method": "cubic",  # cubic | linear
+    "frame_id": "float_reference",
+    "wall_clock_period": 0.02,  # s: publishing tick without use_sim_time
+    "diagnostics_period": 1.0,  # s of wall time
+}
+MAX_SAMPLE_RATE = 10_000.0
+
+
+def _check(values: dict) -> None:
+    """Refuse parameters out of range (ConfigError names the parameter and the range)."""
+    where = "wave_node parameters"
+    rate = values["sample_rate"]
+    if not 0.0 < rate <= MAX_SAMPLE_RATE:
+        raise ConfigError(f"sample_rate = {rate} in {where}: must be > 0 and <= {MAX_SAMPLE_RATE:g} Hz")
+    for key in ("preview_horizon", "history", "start_time"):
+        if not values[key] >= 0.0:
+            raise ConfigError(f"{key} = {values[key]} in {where}: must be >= 0 s")
+    for key in ("wall_clock_period", "diagnostics_period"):
+        if not values[key] > 0.0:
+            raise ConfigError(f"{key} = {values[key]} in {where}: must be > 0 s")
+    depth = contract.WAVE_STREAM.depth
+    burst = (values["preview_horizon"] + values["history"]) * rate
+    if burst > depth:
+        raise ConfigError(
+            f"preview_horizon = {values['preview_horizon']} s (with history = {values['history']} s) at "
+            f"sample_rate = {rate} Hz in {where}: {burst:.0f} samples in flight exceed the wave stream's "
+            f"queue depth {depth}: must be (preview_horizon + history) * sample_rate <= {depth}")
+    if values["seed"] < -1:
+        raise ConfigError(f"seed = {values['seed']} in {where}: must be >= 0 (or -1: the preset's seed)")
+    if values["record_method"] not in METHODS:
+        raise ConfigError(f"record_method = {values['record_method']!r} in {where}: must be one of "
+                          f"{', '.join(METHODS)}")
+
+
+def build_source(values: dict):
+    """The pure source of η: the measured record if ``record_csv`` is set, else the preset."""
+    if values["record_csv"]:
+        try:
+            return MeasuredRecord.from_csv(config_path(values["record_csv"]), sample_rate=values["sample_rate"],
+                                           method=values["record_method"])
+        except ConfigError as exc:
+            raise ConfigError(f"parameter record_csv = {values['record_csv']!r}: {exc}") from exc
+    try:
+        return load_sea_state(values["preset"], seed=None if values["seed"] < 0 else values["seed"])
+    except ConfigError as exc:
+        raise ConfigError(f"parameter preset = {values['preset']!r}: {exc}") from exc
 
 
 class WaveNode(Node):
     def __init__(self):
-        super().__init__("wave_node", namespace=NAMESPACE)
+        super().__init__("wave_node", namespace=contract.NAMESPACE)
+        # parameters → the pure objects
+        self.values = declare(self, DEFAULTS)
+        _check(self.values)
+        self.source = build_source(self.values)
+        self.sim_time = bool(self.get_parameter("use_sim_time").value)
+        origin_ns = 0
+        if not self.sim_time:  # sea time 0 = start-up, on a whole second of the wall clock
+            origin_ns = (self.get_clock().now().nanoseconds // NS) * NS
+        self.stream = SampleStream(self.source, self.values["sample_rate"], self.values["preview_horizon"],
+                                   history=self.values["history"], start_time=self.values["start_time"],
+                                   origin_ns=origin_ns)
+        self.last_event = "started"
+        self.level = DiagnosticStatus.OK
+
+        # publishers
+        self.elevation_pub = self.create_publisher(PointStamped, contract.WAVE_ELEVATION, contract.WAVE_STREAM)
+        self.description_pub = self.create_publisher(String, contract.WAVE_DESCRIPTION, contract.LATCHED)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
+        self.description_pub.publish(String(data=json.dumps(self.describe())))
+
+        # the stream up to start + preview_horizon, before any /clock
+        self.publish_up_to(self.stream.start_ns)
+
+        # subscriptions / timers → callbacks
+        if self.sim_time:
+            self.create_subscription(ClockMsg, contract.CLOCK, self.on_clock, contract.CLOCK_QOS)
+        else:
+            self.create_timer(self.values["wall_clock_period"], self.on_wall_tick)
+        self.create_timer(self.values["diagnostics_period"], self.publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(
+            f"{self.source.name}: {self.values['sample_rate']:g} Hz, preview {self.values['preview_horizon']:g} s, "
+            f"{'sim time (/clock)' if self.sim_time else 'wall clock'}")
+
+    def describe(self) -> dict:
+        return {**self.source.describe(), "sample_rate": self.values["sample_rate"],
+                "preview_horizon": self.values["preview_horizon"], "history": self.values["history"],
+                "time_origin": self.stream.origin_ns * 1e-9, "frame_id": self.values["frame_id"],
+                "clock": "sim" if self.sim_time else "wall"}
+
+    # callbacks
+    def on_clock(self, msg: ClockMsg) -> None:
+        self.publish_up_to(msg.clock.sec * NS + msg.clock.nanosec)
+
+    def on_wall_tick(self) -> None:
+        self.publish_up_to(self.get_clock().now().nanoseconds)
+
+    def publish_up_to(self, now_ns: int) -> None:
+        batch = self.stream.update(now_ns)
+        frame = self.values["frame_id"]
+        for stamp_ns, eta in zip(batch.stamps.tolist(), batch.elevation.tolist(), strict=True):
+            msg = PointStamped()
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, NS)
+            msg.header.frame_id = frame
+            msg.point.z = eta
+            self.elevation_pub.publish(msg)
+        if batch.event:
+            self.last_event = batch.event
+            self.level = DiagnosticStatus.WARN
+            self.get_logger().warning(batch.event)
+            self.publish_diagnostics()
+
+    def publish_diagnostics(self) -> None:
+        last = self.stream.last_stamp_ns
+        now = self.stream.last_now_ns
+        values = {
+            "source": self.source.name, "published": self.stream.published, "restarts": self.stream.restarts,
+            "last_stamp": "none" if last is None else f"{last * 1e-9:.9f}",
+            "clock": "none" if now is None else f"{now * 1e-9:.9f}",
+            "lead": "none" if last is None or now is None else f"{(last - now) * 1e-9:.6f}",
+            "ended": self.stream.ended,
+        }
+        message = self.last_event
+        stamp = Time(nanoseconds=now or 0).to_msg()
+        self.diagnostics_pub.publish(diagnostic_array(stamp, [
+            status("gyropto/wave_node", self.level, message, values)]))
 
 
 def main(args=None):

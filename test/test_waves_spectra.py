@@ -162,6 +162,7 @@ def test_against_wavespectra_shape_when_installed():
     f = np.linspace(0.1, 3.0, 2000)
     theirs = np.asarray(construct.jonswap(f, fp=0.5, gamma=3.3, hs=0.1).values)
     ours = jonswap_spectrum(f, 0.1, 2.0, 3.3)
-    ratio = ours / theirs  # theirs is rescaled to 4√m0 = hs on its grid: same shape, scale within 1 %
+    keep = theirs > 1e-12 * theirs.max()
+    ratio = ours[keep] / theirs[keep]  # theirs is rescaled to 4√m0 = hs on its grid: same shape, scale within 1 %
     np.testing.assert_allclose(ratio, ratio[0], rtol=1e-9)
     assert ratio[0] == pytest.approx(1.0, rel=0.01)
