@@ -1,0 +1,173 @@
+"""bag_play republishes a bag: same messages, same order, original timing (scaled), remapped, and
+refuses a broken bag with a one-line error."""
+
+import time
+
+import numpy as np
+import pytest
+from bag_helpers import spin_until
+from ros_harness import interrupt, start
+
+pytestmark = pytest.mark.ros
+
+RATE_HZ = 200.0
+DURATION = 2.0  # s
+N = int(RATE_HZ * DURATION)
+T0 = 1_700_000_000_000_000_000  # ns, an arbitrary wall-clock start
+
+
+def write_bag(path, n=N, period=1.0 / RATE_HZ):
+    """A bag of n joint_states and n generator/power messages, ``period`` apart, power = k."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+
+    from gyropto_ros.io import bags, contract
+
+    w = bags.BagWriter(path)
+    js_topic, power_topic = contract.absolute(contract.JOINT_STATES), contract.absolute(contract.GENERATOR_POWER)
+    w.add_topic(js_topic, "sensor_msgs/msg/JointState", [contract.MEASUREMENT_PUBLISH])
+    w.add_topic(power_topic, "std_msgs/msg/Float64", [contract.MEASUREMENT_PUBLISH])
+    for k in range(n):
+        stamp = T0 + int(round(k * period * 1e9))
+        js = JointState(name=list(contract.JOINT_NAMES), position=[float(k)] * 5, velocity=[1.0] * 5,
+                        effort=[0.0] * 5)
+        w.write(js_topic, stamp, serialize_message(js))
+        w.write(power_topic, stamp + 1000, serialize_message(Float64(data=float(k))))
+    w.close()
+    return path
+
+
+@pytest.fixture(scope="module")
+def bag(tmp_path_factory):
+    return write_bag(tmp_path_factory.mktemp("play") / "bag")
+
+
+class Receiver:
+    def __init__(self, node, topic, msg_class):
+        from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+        self.values, self.times = [], []
+        node.create_subscription(msg_class, topic, self.on_msg,
+                                 QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE))
+
+    def on_msg(self, msg):
+        self.times.append(time.monotonic())
+        self.values.append(msg.data if hasattr(msg, "data") else msg.position[0])
+
+
+def play(ros_context, tmp_path, bag, *params, topic="/gyropto/generator/power", msg_class=None, expect=N):
+    from rclpy.node import Node
+    from std_msgs.msg import Float64
+
+    node = Node("bag_play_receiver", context=ros_context)
+    rx = Receiver(node, topic, msg_class or Float64)
+    args = ["--ros-args", "-p", f"bag:={bag}"]
+    for p in params:
+        args += ["-p", p]
+    proc = start("bag_play", *args, log_dir=tmp_path)
+    try:
+        spin_until(node, lambda: len(rx.values) >= expect or proc.poll() is not None, 30.0)
+        spin_until(node, lambda: proc.poll() is not None, 10.0)
+        spin_until(node, lambda: False, 0.3)  # anything late
+        code = proc.poll()
+    finally:
+        if proc.poll() is None:
+            interrupt(proc)
+        node.destroy_node()
+    return rx, code, (tmp_path / "bag_play.log").read_text()
+
+
+def test_replay_delivers_every_message_in_order_with_original_timing(ros_context, tmp_path, bag):
+    rx, code, log = play(ros_context, tmp_path, bag)
+    assert code == 0, log
+    assert rx.values == [float(k) for k in range(N)], log
+    arrival = np.array(rx.times) - rx.times[0]
+    nominal = np.arange(N) / RATE_HZ
+    error = np.abs(arrival - nominal)
+    # shared 2-core machine: median within 5 ms, worst within 50 ms, total span within 2 %
+    assert np.median(error) < 0.005, f"median timing error {np.median(error):.4f} s"
+    assert error.max() < 0.05, f"worst timing error {error.max():.4f} s"
+    assert arrival[-1] == pytest.approx(nominal[-1], rel=0.02)
+
+
+def test_rate_scales_the_timing(ros_context, tmp_path, bag):
+    rx, code, log = play(ros_context, tmp_path, bag, "rate:=4.0")
+    assert code == 0, log
+    assert len(rx.values) == N
+    span = rx.times[-1] - rx.times[0]
+    assert span == pytest.approx((N - 1) / RATE_HZ / 4.0, rel=0.05), f"span {span:.3f} s"
+
+
+def test_as_fast_as_possible_with_selection_remap_and_start_offset(ros_context, tmp_path, bag):
+    from sensor_msgs.msg import JointState
+
+    offset = 0.5  # s: the first 100 messages are skipped
+    rx, code, log = play(ros_context, tmp_path, bag, "as_fast_as_possible:=true", "topics:=[joint_states]",
+                         "remap:=['joint_states:=/replayed/joint_states']", f"start_offset:={offset}",
+                         topic="/replayed/joint_states", msg_class=JointState, expect=N - 100)
+    assert code == 0, log
+    assert rx.values == [float(k) for k in range(100, N)], log
+    assert rx.times[-1] - rx.times[0] < 0.5 * (N - 100) / RATE_HZ  # well faster than the recorded 1.5 s
+    assert "generator/power" not in log.split("played", 1)[-1]
+
+
+def test_clock_is_published_from_bag_time(ros_context, tmp_path, bag):
+    from rosgraph_msgs.msg import Clock
+
+    from gyropto_ros.io import contract
+
+    rx = []
+    from rclpy.node import Node
+
+    node = Node("clock_receiver", context=ros_context)
+    node.create_subscription(Clock, contract.CLOCK, lambda m: rx.append(m.clock.sec * 10**9 + m.clock.nanosec),
+                             contract.CLOCK_QOS)
+    proc = start("bag_play", "--ros-args", "-p", f"bag:={bag}", "-p", "clock:=true", "-p", "rate:=4.0",
+                 "-p", "topics:=[generator/power]", log_dir=tmp_path)
+    try:
+        spin_until(node, lambda: proc.poll() is not None, 30.0)
+    finally:
+        if proc.poll() is None:
+            interrupt(proc)
+        node.destroy_node()
+    assert proc.returncode == 0
+    assert len(rx) > N // 2  # /clock is best served reliable depth 10: most of them arrive
+    assert rx == sorted(rx)
+    assert rx[-1] == T0 + (N - 1) * 5_000_000 + 1000
+
+
+def run_play(tmp_path, bag):
+    proc = start("bag_play", "--ros-args", "-p", f"bag:={bag}", log_dir=tmp_path)
+    code = proc.wait(timeout=30)
+    return code, (tmp_path / "bag_play.log").read_text()
+
+
+def test_truncated_bag_is_a_one_line_error(tmp_path):
+    bag = write_bag(tmp_path / "bag", n=50)
+    mcap = next(bag.glob("*.mcap"))
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[: len(data) // 2])
+    code, log = run_play(tmp_path, bag)
+    assert code not in (0, None)
+    assert "Traceback" not in log
+    fatal = [line for line in log.splitlines() if "[FATAL]" in line]
+    assert len(fatal) == 1 and str(bag) in fatal[0] and "truncated" in fatal[0], log
+
+
+def test_bag_without_metadata_is_a_one_line_error(tmp_path):
+    bag = write_bag(tmp_path / "bag", n=10)
+    (bag / "metadata.yaml").unlink()
+    code, log = run_play(tmp_path, bag)
+    assert code not in (0, None)
+    assert "Traceback" not in log and "no metadata.yaml" in log, log
+
+
+def test_bag_of_garbage_is_a_one_line_error(tmp_path):
+    bag = write_bag(tmp_path / "bag", n=50)
+    mcap = next(bag.glob("*.mcap"))
+    mcap.write_bytes(np.random.default_rng(1).integers(0, 256, mcap.stat().st_size, dtype=np.uint8).tobytes())
+    code, log = run_play(tmp_path, bag)
+    assert code not in (0, None)
+    assert "Traceback" not in log
+    assert any("[FATAL]" in line and str(bag) in line for line in log.splitlines()), log
