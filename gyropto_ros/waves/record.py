@@ -44,20 +44,20 @@ def validate_record(time: np.ndarray, eta: np.ndarray, lines: np.ndarray, source
         bad = np.flatnonzero(~np.isfinite(column))
         if bad.size:
             i = bad[0]
-            raise ConfigError(f"{_where(lines, i, source)}: {name} = {column[i]} is not a finite number")
+            raise ConfigError(f"{_where(lines, i, source)}: {name} = {float(column[i])} is not a finite number")
     step = np.diff(time)
     back = np.flatnonzero(step <= 0.0)
     if back.size:
         i = back[0] + 1
         raise ConfigError(
-            f"{_where(lines, i, source)}: time {time[i]!r} s is not after {time[i - 1]!r} s "
+            f"{_where(lines, i, source)}: time {float(time[i])!r} s is not after {float(time[i - 1])!r} s "
             f"({_where(lines, i - 1, source)}): time must increase strictly")
     median = float(np.median(step))
     gaps = np.flatnonzero(step > max_gap_factor * median)
     if gaps.size:
         i = gaps[0] + 1
         raise ConfigError(
-            f"{_where(lines, i, source)}: gap of {step[i - 1]:.6g} s after t = {time[i - 1]!r} s exceeds "
+            f"{_where(lines, i, source)}: gap of {step[i - 1]:.6g} s after t = {float(time[i - 1])!r} s exceeds "
             f"{max_gap_factor:g} × the median step ({median:.6g} s)")
 
 
