@@ -5,8 +5,8 @@ A JONSWAP sea (preset ``jonswap_default``: Hs 0.1 m, Tp 2 s, γ 3.3, 256 compone
 step (1 ms RK4 steps, 5 ms control period), BEM hydrodynamics with their radiation states. Two figures:
 
 - ``rtf_model``: the model alone, the excitation moments tabulated beforehand on the 5 ms control grid
-  (what the simulator node does: it turns the η stream into a moment table) and interpolated on the RK4
-  stage grid;
+  (``TabulatedExcitation``, cubic; what the simulator node does with the η stream) and interpolated on the
+  RK4 stage grid;
 - ``rtf_end_to_end``: including the spectral synthesis of the moments on the stage grid
   (``SpectralExcitation``, 256 components × 2 samples per step).
 
@@ -31,48 +31,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the checkout'
 
 import numpy as np  # noqa: E402
 
-from gyropto_ros.model import DEFAULT_STEP, GyroptoModel, load_device, load_hydrodynamics, simulate  # noqa: E402
+from gyropto_ros.model import (  # noqa: E402
+    DEFAULT_STEP,
+    GyroptoModel,
+    SpectralExcitation,
+    TabulatedExcitation,
+    load_device,
+    load_hydrodynamics,
+    simulate,
+)
 from gyropto_ros.waves import load_sea_state  # noqa: E402
-
-
-class _Table:
-    """Moments interpolated linearly in a table (stand-in if model.TabulatedExcitation is absent)."""
-
-    def __init__(self, t, m1, m3):
-        self.t, self.m1, self.m3 = t, m1, m3
-
-    def moments(self, t):
-        return np.interp(t, self.t, self.m1), np.interp(t, self.t, self.m3)
-
-
-class _Spectral:
-    """Re Σ X(ω_k) η̂_k r(t) e^{−iω_k t} (stand-in if model.SpectralExcitation is absent)."""
-
-    def __init__(self, hydro, sea):
-        self.sea = sea
-        xp, xy = hydro.excitation_transfer(sea.omega)
-        eh = sea.complex_amplitudes()
-        self.cp, self.cy = xp * eh, xy * eh
-
-    def moments(self, t):
-        t = np.asarray(t, float)
-        out1, out3 = np.empty(t.size), np.empty(t.size)
-        block = max(1, 1_000_000 // self.sea.omega.size)
-        for i in range(0, t.size, block):
-            e = np.exp(-1j * np.multiply.outer(t[i:i + block], self.sea.omega))
-            out1[i:i + block] = np.real(e @ self.cp)
-            out3[i:i + block] = np.real(e @ self.cy)
-        r = self.sea.ramp(t)
-        return r * out1, r * out3
-
-
-def _classes():
-    try:
-        from gyropto_ros.model import SpectralExcitation, TabulatedExcitation
-
-        return SpectralExcitation, TabulatedExcitation, "model.SpectralExcitation/TabulatedExcitation"
-    except (ImportError, AttributeError):
-        return _Spectral, _Table, "bench stand-ins (model.excitation absent)"
 
 
 def main(argv=None) -> int:
@@ -82,13 +50,12 @@ def main(argv=None) -> int:
     p.add_argument("--repeat", type=int, default=3, help="best of N")
     args = p.parse_args(argv)
 
-    Spectral, Table, which = _classes()
     device = load_device()
     hydro = load_hydrodynamics(device)
     sea = load_sea_state(args.preset)
     model = GyroptoModel(device, hydro, dof=4)
     x0 = model.initial_state(ring=3.5, ring_speed=-sea.peak_frequency)
-    spectral = Spectral(hydro, sea)
+    spectral = SpectralExcitation(hydro, sea)
     simulate(model, spectral, 0.1, x0=x0)  # compile the kernel (cached on disk afterwards)
 
     cp = 0.005
@@ -97,7 +64,7 @@ def main(argv=None) -> int:
     result = None
     for _ in range(max(1, args.repeat)):
         t0 = time.perf_counter()
-        table = Table(t_grid, *spectral.moments(t_grid))
+        table = TabulatedExcitation(t_grid, *spectral.moments(t_grid))
         best["table"] = min(best["table"], time.perf_counter() - t0)
         t0 = time.perf_counter()
         result = simulate(model, table, args.duration, control_period=cp, x0=x0)
@@ -114,7 +81,6 @@ def main(argv=None) -> int:
         "control_period_s": cp,
         "n_states": model.n_states,
         "n_components": int(sea.omega.size),
-        "excitation": which,
         "model_seconds": best["model"],
         "rtf_model": args.duration / best["model"],
         "table_seconds": best["table"],
@@ -131,7 +97,7 @@ def main(argv=None) -> int:
     print(f"{'end to end, spectral moments on stage grid':<44} {best['end_to_end']:9.3f} "
           f"{out['rtf_end_to_end']:16.0f}x")
     print(f"(goal: rtf_model >= 1000x; {args.duration:g} s of {args.preset}, {model.n_states} states, "
-          f"{sea.omega.size} components, {which})")
+          f"{sea.omega.size} components)")
     return 0
 
 

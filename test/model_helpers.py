@@ -61,18 +61,3 @@ class HarmonicExcitation:
         e = np.exp(-1j * np.multiply.outer(t, self.omega)) @ self.eta_hat
         return np.real(self.xp * e), np.real(self.xy * e)
 
-
-class SeaExcitation:
-    """M(t) = r(t) Re Σ X(ω_k) η̂_k e^{−iω_k t} for a ``waves.Sea`` and a hydrodynamics' X(ω)
-    (stand-in for model.SpectralExcitation while it does not exist)."""
-
-    def __init__(self, hydro, sea):
-        self.sea = sea
-        self.xp, self.xy = hydro.excitation_transfer(sea.omega)
-        self.eta_hat = sea.complex_amplitudes()
-
-    def moments(self, t):
-        t = np.asarray(t, float)
-        e = np.exp(-1j * np.multiply.outer(t, self.sea.omega))
-        r = self.sea.ramp(t)
-        return r * np.real(e @ (self.xp * self.eta_hat)), r * np.real(e @ (self.xy * self.eta_hat))

@@ -6,18 +6,10 @@ import pytest
 
 from gyropto_ros import metrics
 from gyropto_ros.jobs.reproduce import check_targets, seed_run, seed_sea, summarise
-from gyropto_ros.model import load_device, load_hydrodynamics
+from gyropto_ros.model import SpectralExcitation, load_device, load_hydrodynamics
 
 DEVICE = load_device()
 HYDRO = load_hydrodynamics(DEVICE)
-
-
-def _excitation(sea):
-    try:
-        from gyropto_ros.model import SpectralExcitation
-    except (ImportError, ModuleNotFoundError):
-        from model_helpers import SeaExcitation as SpectralExcitation
-    return SpectralExcitation(HYDRO, sea)
 
 
 @pytest.fixture(scope="module")
@@ -27,7 +19,7 @@ def runs():
                                       ("3dof_two_harmonic", 3, "two_harmonic", 300.0),
                                       ("4dof_two_harmonic", 4, "two_harmonic", 300.0)):
         sea = seed_sea(kind, DEVICE)
-        result = seed_run(dof, sea, duration, DEVICE, HYDRO, _excitation(sea))
+        result = seed_run(dof, sea, duration, DEVICE, HYDRO, SpectralExcitation(HYDRO, sea))
         out[name] = (result, summarise(result, sea.peak_frequency), sea)
     return out
 
