@@ -6,12 +6,15 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from gyropto_ros.model import GyroptoModel, Stepper, load_device, simulate
+from gyropto_ros.model import GyroptoModel, SpectralExcitation, Stepper, load_device, load_hydrodynamics, simulate
 from gyropto_ros.model.integrator import kernel_rhs
-from model_helpers import HarmonicExcitation, SimpleHydro, placeholder_hydro
+from gyropto_ros.waves import regular
+from model_helpers import SimpleHydro, placeholder_hydro
 
 DEVICE = load_device()
+HYDRO = load_hydrodynamics(DEVICE)  # BEM coefficients, order-4 radiation fits (8 states)
 OMEGA = np.pi
+HARMONIC = SpectralExcitation(HYDRO, regular(period=2.0, amplitude=0.1))
 
 
 @functools.lru_cache(maxsize=None)
@@ -97,7 +100,7 @@ def _random_states(model, rng, n):
 
 @pytest.mark.parametrize("dof,location", [(3, "flywheel"), (4, "flywheel"), (4, "spin_shaft")])
 def test_rhs_matches_sympy_lagrange_equations_at_random_states(dof, location):
-    model = GyroptoModel(DEVICE, placeholder_hydro(DEVICE), dof=dof, generator_location=location)
+    model = GyroptoModel(DEVICE, HYDRO, dof=dof, generator_location=location)
     rng = np.random.default_rng(20260 + dof)
     worst = 0.0
     for x in _random_states(model, rng, 25):
@@ -141,14 +144,13 @@ def test_energy_is_conserved_without_waves_generator_coupling_and_radiation(dof)
 def _locked_run(model, duration, cc, step=None):
     x0 = model.initial_state(ring=3.5, ring_speed=-OMEGA)
     kw = {} if step is None else {"step": step}
-    return simulate(model, HarmonicExcitation([OMEGA], [0.1], [0.0]), duration, coupling_cc=cc, x0=x0, **kw)
+    return simulate(model, HARMONIC, duration, coupling_cc=cc, x0=x0, **kw)
 
 
 def test_stiff_coupling_reproduces_the_3dof_trajectory():
     """c_c → ∞: the 4-DOF ring speed converges to the 3-DOF one, the gap shrinking like 1/c_c."""
-    hydro = placeholder_hydro(DEVICE)
-    three = _locked_run(GyroptoModel(DEVICE, hydro, dof=3), 20.0, 0.0)
-    four = GyroptoModel(DEVICE, hydro, dof=4)
+    three = _locked_run(GyroptoModel(DEVICE, HYDRO, dof=3), 20.0, 0.0)
+    four = GyroptoModel(DEVICE, HYDRO, dof=4)
     gaps = []
     for cc in (0.5, 2.0, 8.0):
         lam = cc * (1 / DEVICE.inertia_flywheel_polar + DEVICE.gear_ratio ** 2 / DEVICE.inertia_ring_free)
@@ -161,7 +163,7 @@ def test_stiff_coupling_reproduces_the_3dof_trajectory():
 
 
 def test_steady_slip_equals_cg_over_cc_plus_cg_in_a_locked_harmonic_sea():
-    model = GyroptoModel(DEVICE, placeholder_hydro(DEVICE), dof=4, generator_location="flywheel")
+    model = GyroptoModel(DEVICE, HYDRO, dof=4, generator_location="flywheel")
     cc = 0.052
     r = _locked_run(model, 200.0, cc)
     last = r.t >= 140.0  # the phase transient of the lock has died out
@@ -174,7 +176,7 @@ def test_steady_slip_equals_cg_over_cc_plus_cg_in_a_locked_harmonic_sea():
 
 @pytest.mark.parametrize("location", ["flywheel", "spin_shaft"])
 def test_energy_balance_of_a_4dof_wave_run_closes(location):
-    model = GyroptoModel(DEVICE, placeholder_hydro(DEVICE), dof=4, generator_location=location)
+    model = GyroptoModel(DEVICE, HYDRO, dof=4, generator_location=location)
     r = _locked_run(model, 60.0, 0.052)
     b = r.energy_balance()
     assert b["wave_work"] > 100.0 and b["generator_work"] > 50.0 and b["coupling_work"] > 0.5

@@ -4,16 +4,25 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from gyropto_ros.model import DEFAULT_STEP, GyroptoModel, Stepper, load_device, simulate
-from model_helpers import HarmonicExcitation, placeholder_hydro
+from gyropto_ros.model import (
+    DEFAULT_STEP,
+    GyroptoModel,
+    SpectralExcitation,
+    Stepper,
+    load_device,
+    load_hydrodynamics,
+    simulate,
+)
+from gyropto_ros.waves import harmonics
 
 DEVICE = load_device()
+HYDRO = load_hydrodynamics(DEVICE)
 OMEGA = np.pi
-SEA = HarmonicExcitation([OMEGA, 0.8 * OMEGA], [0.1, 0.05], [0.0, 0.7])
+SEA = SpectralExcitation(HYDRO, harmonics([(OMEGA, 0.1, 0.0), (0.8 * OMEGA, 0.05, 0.7)]))
 
 
 def _model(dof, location="flywheel"):
-    return GyroptoModel(DEVICE, placeholder_hydro(DEVICE), dof=dof, generator_location=location)
+    return GyroptoModel(DEVICE, HYDRO, dof=dof, generator_location=location)
 
 
 def _x0(model):
