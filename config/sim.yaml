@@ -21,6 +21,7 @@
     wave_timeout: 2.0             # [s wall] lockstep wait for the wave stream to cover the next period
     wave_sample_rate: 50.0        # [Hz] the grid of wave/elevation stamps (wave_node's rate)
     max_abs_elevation: 5.0        # [m] |η| above this is absurd: rejected and counted
+    max_wave_lead: 60.0           # [s] stamps further ahead of the sim clock are rejected (wall-clock stamps)
     diagnostics_period: 1.0       # [s wall] /diagnostics publication period
     # Sensor model of joint_states, per joint: float_pitch, float_yaw, ring, spin_axis, flywheel.
     encoder_counts: [4096, 4096, 4096, 4096, 4096]   # counts per revolution  PLACEHOLDER (0 = ideal)

@@ -11,29 +11,30 @@ from gyropto_ros.model.sim_core import SimConfig, SimCore
 
 
 class ShiftConverter:
-    """``ElevationExcitation`` look-alike: M1(t) = g1 η(t + preview), M3(t) = g3 η(t − history), tabulated at
-    the stamps whose window ``[t − history, t + preview]`` is inside the samples, linear in between."""
+    """``ElevationExcitation`` look-alike: M1(t) = g1 η(t + preview), M3(t) = g3 η(t − history) at the grid
+    points (``moments_at``); ``table`` the same as a ``TabulatedExcitation`` (cubic, as the real one)."""
 
     def __init__(self, sample_period=0.02, preview=0.1, history=0.06, g1=1000.0, g3=-400.0):
-        self.dt, self.preview, self.history, self.g1, self.g3 = sample_period, preview, history, g1, g3
+        self.sample_period, self.g1, self.g3 = sample_period, g1, g3
+        self.n_preview, self.n_history = round(preview / sample_period), round(history / sample_period)
+        self.preview, self.history = self.n_preview * sample_period, self.n_history * sample_period
         self.calls = 0
 
-    def table(self, stamps, eta):
+    def moments_at(self, buffer, buffer_start, start, stop):
         self.calls += 1
-        stamps, eta = np.asarray(stamps, float), np.asarray(eta, float)
-        nh, npv = round(self.history / self.dt), round(self.preview / self.dt)
-        sel = np.arange(nh, stamps.size - npv)
-        return _Table(stamps[sel], self.g1 * eta[sel + npv], self.g3 * eta[sel - nh])
+        buf = np.asarray(buffer, float)
+        k = np.arange(start, stop) - buffer_start
+        assert k[0] - self.n_history >= 0 and k[-1] + self.n_preview < buf.size, "buffer too short"
+        return self.g1 * buf[k + self.n_preview], self.g3 * buf[k - self.n_history]
 
+    def table(self, stamps, eta, method="cubic"):
+        from gyropto_ros.model import TabulatedExcitation
 
-@dataclass
-class _Table:
-    t: np.ndarray
-    m1: np.ndarray
-    m3: np.ndarray
-
-    def moments(self, t):
-        return np.interp(t, self.t, self.m1), np.interp(t, self.t, self.m3)
+        stamps = np.asarray(stamps, float)
+        first = round(stamps[0] / self.sample_period)
+        n_out = stamps.size - self.n_history - self.n_preview
+        m1, m3 = self.moments_at(eta, first, first + self.n_history, first + self.n_history + n_out)
+        return TabulatedExcitation(stamps[self.n_history:self.n_history + n_out], m1, m3, method=method)
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,8 @@ from gyropto_ros.model.sim_core import ERROR, OK, WARN, CouplingLimiter, SimConf
 PARAMS = dict(mode="lockstep", control_rate=200.0, physics_step=1e-3, dof=4, duration=0.0,
               device_file="gyropto.yaml", coupling_cc_min=0.0, coupling_cc_max=0.5, coupling_cc_initial=0.052,
               command_timeout=1.0, command_timeouts_before_free_run=3, wave_timeout=2.0, wave_sample_rate=50.0,
-              max_abs_elevation=5.0, diagnostics_period=1.0, initial_ring=3.5, initial_ring_speed=-math.pi,
+              max_abs_elevation=5.0, max_wave_lead=60.0, diagnostics_period=1.0, initial_ring=3.5,
+              initial_ring_speed=-math.pi,
               encoder_counts=[4096] * 5, position_noise=[0.0] * 5, velocity_noise=[0.01] * 5, sensor_seed=0)
 
 
@@ -37,6 +38,13 @@ def test_non_finite_absurd_off_grid_and_late_samples_are_rejected_and_counted():
     assert w.last_stamp == pytest.approx(0.02)
 
 
+def test_samples_stamped_far_ahead_of_the_sim_clock_are_rejected_as_ahead():
+    w = WaveStream(ShiftConverter(), 0.02, 5.0, max_lead=60.0)
+    assert w.add(1.797e9, 0.1, now=0.0) == "ahead"  # a wall-clock stamp
+    assert w.add(59.98, 0.1, now=0.0) is None
+    assert w.rejected_ahead == 1
+
+
 def test_a_gap_in_the_stream_holds_the_last_good_sample():
     w = stream()
     w.add(0.0, 0.1)
@@ -50,11 +58,11 @@ def test_a_gap_in_the_stream_holds_the_last_good_sample():
 
 def test_coverage_needs_the_preview_beyond_the_end_of_the_period():
     w = stream(preview=0.1)  # 5 samples of preview
-    for k in range(0, 10):  # up to 0.18 s
+    for k in range(0, 11):  # up to 0.20 s
         w.add(k * 0.02, 0.0)
-    assert w.covers(0.08)  # ceil(0.08/0.02) = 4, + 5 = 9 ≤ 9
+    assert w.covers(0.08)  # ceil(0.08/0.02) = 4, + 1 (the slope of the last interval) + 5 = 10 ≤ 10
     assert not w.covers(0.081)
-    w.add(0.20, 0.0)
+    w.add(0.22, 0.0)
     assert w.covers(0.081)
 
 
@@ -67,6 +75,7 @@ def test_incremental_excitation_equals_the_table_of_the_whole_record():
         w.add(ti, e)
     # batch: still water before 0 (zero-padded history), the table of the whole record
     pad = round(conv.history / 0.02)
+    pad += 1  # one more still-water sample: the cubic slope at t = 0
     full = conv.table(np.concatenate((-0.02 * np.arange(pad, 0, -1), t)), np.concatenate((np.zeros(pad), eta)))
     T = 0.005
     for k in range(0, 2000):
@@ -82,16 +91,16 @@ def test_excitation_beyond_the_last_sample_holds_it_and_says_so():
     w = WaveStream(conv, 0.02, 5.0)
     for k in range(0, 11):
         w.add(k * 0.02, 0.01 * k)  # last η = 0.1 at 0.2 s
-    ex, held = w.excitation(0.19, 0.195)  # needs η to 0.2 + 0.1 s
+    ex, held = w.excitation(0.18, 0.185)  # needs η to 0.2 + 0.02 + 0.1 s
     assert held
-    m1, m3 = ex.moments(0.2)
-    assert m1 == pytest.approx(0.1)  # η(0.3) held at 0.1
+    m1, m3 = ex.moments(0.18)
+    assert m1 == pytest.approx(0.1)  # η(0.28) held at 0.1
     # once the samples arrive the moments are recomputed from them
     for k in range(11, 20):
         w.add(k * 0.02, 0.01 * k)
-    ex, held = w.excitation(0.19, 0.195)
+    ex, held = w.excitation(0.18, 0.185)
     assert not held
-    assert ex.moments(0.2)[0] == pytest.approx(0.15)  # η(0.3) = 0.01 · 15
+    assert ex.moments(0.18)[0] == pytest.approx(0.14)  # η(0.28) = 0.01 · 14
 
 
 def test_still_water_is_assumed_before_the_first_sample():
@@ -147,10 +156,10 @@ def test_a_wave_stall_is_counted_once_held_and_cleared_when_samples_return():
     core = make_core()
     feed(core, 0.3)
     assert core.waves_ready()
-    for _ in range(40):  # 0.2 s of sim time: the preview (0.1 s) runs out
+    while core.waves_ready():  # until the preview (0.1 s) runs out
         core.sample()
         core.step()
-    assert not core.waves_ready()
+    assert core.time == pytest.approx(0.18) and core.held_periods == 0  # [0.175, 0.18] was the last covered
     core.note_wave_stall()
     core.note_wave_stall()
     assert core.wave_stalls == 1 and core.wave_stalled and not core.wait_for_waves
@@ -194,7 +203,7 @@ def test_core_steps_agree_with_a_batch_simulate_of_the_same_samples_and_cc():
         truth.append(core.sample().velocities)
         core.step()
     conv = core.waves.converter
-    t = np.arange(-3, 151) * 0.02
+    t = np.arange(-4, 151) * 0.02  # still water before 0: history + one sample for the cubic slope
     batch_ex = conv.table(t, np.where(t < 0, 0.0, eta(t)))
     x0 = core.model.initial_state(ring=3.5, ring_speed=-math.pi)
     res = simulate(core.model, batch_ex, 2.0, control_period=0.005, coupling_cc=0.07, x0=x0, step=1e-3)

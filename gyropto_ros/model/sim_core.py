@@ -11,7 +11,8 @@ Conventions:
 - η samples lie on the grid ``k · dt`` (``dt = 1 / wave_sample_rate``, stamps within ``1e-6 s`` of it).
   The excitation at a grid point needs η over ``[t − history, t + preview]`` (``ElevationExcitation``);
   grid points before the first sample read η = 0 (still water), gaps inside the stream and time beyond
-  the last sample read the last good η ("held", flagged). Moments between grid points are linear.
+  the last sample read the last good η ("held", flagged). Between grid points the moments follow the
+  cubic Hermite rule of ``TabulatedExcitation`` (central-difference slopes), as a batch table does.
 - Bad input is counted, never silent: non-finite or absurd η (``|η| > max_abs_elevation``), samples off
   the grid, late or duplicated samples; non-finite ``c_c`` commands (the last good one is held);
   commands outside ``[coupling_cc_min, coupling_cc_max]`` are clamped and counted.
@@ -37,6 +38,7 @@ PARAMETERS_FILE = "sim.yaml"  # in config/: the node's parameters, also its defa
 NODE_KEY = "/**/sim_node"
 JOINTS = 5  # float_pitch, float_yaw, ring, spin_axis, flywheel (io/contract.JOINT_NAMES)
 GRID_TOLERANCE = 1e-6  # s: how far a stamp may sit from the sample grid
+AHEAD_CHUNK = 64  # grid points of excitation computed ahead per convolution call (when the samples are there)
 
 # diagnostic levels (diagnostic_msgs/DiagnosticStatus values)
 OK, WARN, ERROR = 0, 1, 2
@@ -61,6 +63,7 @@ class SimConfig:
     wave_timeout: float = 2.0  # s wall
     wave_sample_rate: float = 50.0  # Hz
     max_abs_elevation: float = 5.0  # m
+    max_wave_lead: float = 60.0  # s: samples further ahead of the sim clock are rejected
     diagnostics_period: float = 1.0  # s wall
     initial_ring: float = 0.0  # ψ(0) [rad]
     initial_ring_speed: float = 0.0  # ψ̇(0) [rad/s]; the flywheel starts at N ψ̇(0)
@@ -87,6 +90,7 @@ class SimConfig:
         number({"wave_timeout": self.wave_timeout}, "wave_timeout", src, gt=0)
         number({"wave_sample_rate": self.wave_sample_rate}, "wave_sample_rate", src, gt=0, le=10000)
         number({"max_abs_elevation": self.max_abs_elevation}, "max_abs_elevation", src, gt=0)
+        number({"max_wave_lead": self.max_wave_lead}, "max_wave_lead", src, gt=0)
         number({"diagnostics_period": self.diagnostics_period}, "diagnostics_period", src, gt=0)
         number({"initial_ring": self.initial_ring}, "initial_ring", src)
         number({"initial_ring_speed": self.initial_ring_speed}, "initial_ring_speed", src)
@@ -142,6 +146,7 @@ class SimConfig:
             wave_timeout=num("wave_timeout", gt=0),
             wave_sample_rate=num("wave_sample_rate", gt=0),
             max_abs_elevation=num("max_abs_elevation", gt=0),
+            max_wave_lead=num("max_wave_lead", gt=0),
             diagnostics_period=num("diagnostics_period", gt=0),
             initial_ring=num("initial_ring"),
             initial_ring_speed=num("initial_ring_speed"),
@@ -152,32 +157,47 @@ class SimConfig:
 
 # ---- the η stream and the excitation it drives ----------------------------------------------------------
 class _GridExcitation:
-    """``moments(t)`` linear between grid moments (what the Stepper reads for one period)."""
+    """``moments(t)`` between grid moments by the cubic Hermite rule of ``TabulatedExcitation`` (slopes by
+    central differences), what the Stepper reads for one period. ``m1``, ``m3`` hold the grid points
+    ``j0 − 1 … j1 + 1`` (one beyond each end for the slopes); times must lie in ``[j0·dt, j1·dt]``."""
 
-    __slots__ = ("stamps", "m1", "m3")
+    __slots__ = ("j0", "dt", "m")
 
-    def __init__(self, stamps, m1, m3):
-        self.stamps, self.m1, self.m3 = stamps, m1, m3
+    def __init__(self, j0: int, dt: float, m1, m3):
+        self.j0, self.dt = j0, dt
+        self.m = np.vstack((m1, m3))
 
     def moments(self, t):
-        return np.interp(t, self.stamps, self.m1), np.interp(t, self.stamps, self.m3)
+        t = np.asarray(t, dtype=float)
+        n = self.m.shape[1]
+        x = t / self.dt - (self.j0 - 1)  # position in grid steps from the first stored point
+        i = np.clip(np.floor(x).astype(int), 1, n - 3)
+        u = x - i
+        m = self.m
+        y0, y1 = m[:, i], m[:, i + 1]
+        s0, s1 = 0.5 * (m[:, i + 1] - m[:, i - 1]), 0.5 * (m[:, i + 2] - m[:, i])
+        u2 = u * u
+        u3 = u2 * u
+        v = (2 * u3 - 3 * u2 + 1) * y0 + (u3 - 2 * u2 + u) * s0 + (3 * u2 - 2 * u3) * y1 + (u3 - u2) * s1
+        return v[0], v[1]
 
 
 class WaveStream:
     """η samples on the grid ``k · dt`` → excitation moments at the grid points.
 
-    ``converter`` is an ``ElevationExcitation`` (``preview``, ``history`` [s] and
-    ``table(stamps, eta) -> excitation with moments(t)`` over the stamps whose window is complete).
+    ``converter`` is an ``ElevationExcitation`` (``n_preview``, ``n_history`` samples and
+    ``moments_at(buffer, buffer_start, start, stop)``: moments at grid indices start … stop − 1).
     Grid moments computed from real samples only are cached; those that needed held η are recomputed
     when the samples arrive.
     """
 
-    def __init__(self, converter, sample_period: float, max_abs_elevation: float):
+    def __init__(self, converter, sample_period: float, max_abs_elevation: float, max_lead: float = math.inf):
         self.converter = converter
         self.dt = float(sample_period)
         self.max_abs_elevation = float(max_abs_elevation)
-        self.n_history = int(math.ceil(float(converter.history) / self.dt - 1e-9))
-        self.n_preview = int(math.ceil(float(converter.preview) / self.dt - 1e-9))
+        self.max_lead = float(max_lead)
+        self.n_history = int(converter.n_history)
+        self.n_preview = int(converter.n_preview)
         self._eta: list[float] = []  # η at indices _offset, _offset + 1, ... (gaps filled by holds)
         self._offset: int | None = None  # grid index of _eta[0]
         self.first_index: int | None = None  # the first real sample's index
@@ -190,12 +210,14 @@ class WaveStream:
         self.rejected_absurd = 0
         self.rejected_off_grid = 0
         self.rejected_late = 0
+        self.rejected_ahead = 0
         self.gap_samples = 0  # grid points missing inside the stream, filled with the previous η
 
     # -- input -----------------------------------------------------------------------------------------
     @property
     def rejected(self) -> int:
-        return self.rejected_non_finite + self.rejected_absurd + self.rejected_off_grid + self.rejected_late
+        return (self.rejected_non_finite + self.rejected_absurd + self.rejected_off_grid + self.rejected_late
+                + self.rejected_ahead)
 
     @property
     def last_index(self) -> int | None:
@@ -206,8 +228,9 @@ class WaveStream:
         i = self.last_index
         return None if i is None else i * self.dt
 
-    def add(self, stamp: float, eta: float) -> str | None:
-        """Take one sample; returns why it was rejected (and counts it), or None if accepted."""
+    def add(self, stamp: float, eta: float, now: float = 0.0) -> str | None:
+        """Take one sample at sim time ``now`` [s]; returns why it was rejected (and counts it), or None.
+        A stamp more than ``max_lead`` ahead of ``now`` is rejected as "ahead" (e.g. wall-clock stamps)."""
         self.received += 1
         if not (math.isfinite(stamp) and math.isfinite(eta)):
             self.rejected_non_finite += 1
@@ -215,6 +238,9 @@ class WaveStream:
         if abs(eta) > self.max_abs_elevation:
             self.rejected_absurd += 1
             return "absurd"
+        if stamp - now > self.max_lead:
+            self.rejected_ahead += 1
+            return "ahead"
         k = round(stamp / self.dt)
         if abs(stamp - k * self.dt) > GRID_TOLERANCE:
             self.rejected_off_grid += 1
@@ -237,8 +263,9 @@ class WaveStream:
 
     # -- coverage --------------------------------------------------------------------------------------
     def needed_index(self, t_end: float) -> int:
-        """The last grid index whose η the excitation over ``[.., t_end]`` needs."""
-        return int(math.ceil(t_end / self.dt - 1e-9)) + self.n_preview
+        """The last grid index whose η the excitation over ``[.., t_end]`` needs (one grid point beyond the
+        interval for the interpolation's slope, then the preview)."""
+        return int(math.ceil(t_end / self.dt - 1e-9)) + 1 + self.n_preview
 
     def covers(self, t_end: float) -> bool:
         last = self.last_index
@@ -264,33 +291,34 @@ class WaveStream:
         """Moments at grid indices j0..j1 from η over [j0 − n_history, j1 + n_preview]."""
         i0, i1 = j0 - self.n_history, j1 + self.n_preview
         eta, held = self._eta_window(i0, i1)
-        stamps = np.arange(i0, i1 + 1) * self.dt
-        table = self.converter.table(stamps, eta)
-        m1, m3 = table.moments(np.arange(j0, j1 + 1) * self.dt)
+        m1, m3 = self.converter.moments_at(eta, i0, j0, j1 + 1)
         return np.asarray(m1, dtype=float), np.asarray(m3, dtype=float), held
 
     def excitation(self, t0: float, t1: float) -> tuple[_GridExcitation, bool]:
         """Moments over ``[t0, t1]`` for the Stepper; True if held η (beyond the last sample) was used."""
         j0 = int(math.floor(t0 / self.dt + 1e-9))
         j1 = max(j0 + 1, int(math.ceil(t1 / self.dt - 1e-9)))
+        lo, hi = j0 - 1, j1 + 1  # grid points the interpolation reads
         cache_end = self._cache_start + len(self._m1) - 1
-        if j0 < self._cache_start or j0 > cache_end + 1:  # first use, or a jump: restart the cache
-            self._cache_start, self._m1, self._m3 = j0, [], []
-            cache_end = j0 - 1
-        held = False
-        if j1 > cache_end:
-            m1, m3, held = self._grid_moments(cache_end + 1, j1)
+        if lo < self._cache_start or lo > cache_end + 1:  # first use, or a jump: restart the cache
+            self._cache_start, self._m1, self._m3 = lo, [], []
+            cache_end = lo - 1
+        a = lo - self._cache_start
+        if hi > cache_end:
+            # ahead in chunks (one convolution call per chunk, not per grid point) as far as real samples go
+            ahead = min(hi + AHEAD_CHUNK, self.last_index - self.n_preview) if self._offset is not None else hi
+            m1, m3, held = self._grid_moments(cache_end + 1, max(hi, ahead))
             if held:  # not cached: recomputed once the samples arrive
-                m1 = np.concatenate((self._m1[j0 - self._cache_start:], m1))
-                m3 = np.concatenate((self._m3[j0 - self._cache_start:], m3))
-                self._trim(j0)
-                return _GridExcitation(np.arange(j0, j1 + 1) * self.dt, m1, m3), True
+                out = _GridExcitation(j0, self.dt, np.concatenate((self._m1[a:], m1)),
+                                      np.concatenate((self._m3[a:], m3)))
+                self._trim(lo)
+                return out, True
             self._m1.extend(m1.tolist())
             self._m3.extend(m3.tolist())
-        a, b = j0 - self._cache_start, j1 - self._cache_start + 1
-        out = _GridExcitation(np.arange(j0, j1 + 1) * self.dt, np.asarray(self._m1[a:b]), np.asarray(self._m3[a:b]))
-        self._trim(j0)
-        return out, held
+        b = hi - self._cache_start + 1
+        out = _GridExcitation(j0, self.dt, self._m1[a:b], self._m3[a:b])
+        self._trim(lo)
+        return out, False
 
     def _trim(self, j0: int) -> None:
         """Drop cached moments before grid index j0 and η no longer needed by any window."""
@@ -384,7 +412,8 @@ class SimCore:
         self.model = model
         self.stepper = stepper
         self.period = config.control_period
-        self.waves = WaveStream(converter, config.wave_sample_period, config.max_abs_elevation)
+        self.waves = WaveStream(converter, config.wave_sample_period, config.max_abs_elevation,
+                                config.max_wave_lead)
         self.coupling = CouplingLimiter(config.coupling_cc_min, config.coupling_cc_max, config.coupling_cc_initial)
         self.sensors = SensorModel(config.sensor)
         self.x = np.array(x0, dtype=float)
@@ -417,7 +446,7 @@ class SimCore:
 
     # -- inputs ----------------------------------------------------------------------------------------
     def on_wave_sample(self, stamp: float, eta: float) -> bool:
-        ok = self.waves.add(stamp, eta) is None
+        ok = self.waves.add(stamp, eta, self.time) is None
         if ok and self.wave_stalled and self.waves.covers(self.time + self.period):
             self.wave_stalled = False
         return ok
@@ -547,6 +576,8 @@ class SimCore:
             "wave_rejected_absurd": w.rejected_absurd,
             "wave_rejected_off_grid": w.rejected_off_grid,
             "wave_rejected_late": w.rejected_late,
+            "wave_rejected_ahead": w.rejected_ahead,
+            "wave_first_stamp": "none" if w.first_index is None else f"{w.first_index * w.dt:.3f}",
             "wave_gap_samples": w.gap_samples,
             "wave_last_stamp": "none" if w.last_stamp is None else f"{w.last_stamp:.3f}",
             "wave_stalls": self.wave_stalls,
