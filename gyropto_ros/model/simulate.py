@@ -117,6 +117,8 @@ def simulate(model: GyroptoModel, excitation, duration: float, control_period: f
     stepper = Stepper(model, control_period / n_sub)
     cc = model.device.coupling_cc if coupling_cc is None else float(coupling_cc)
     x = model.initial_state() if x0 is None else np.array(x0, dtype=float)
+    if x.shape != (model.n_states,):
+        raise ValueError(f"x0 has shape {x.shape}: the model has {model.n_states} states ({model.dof}-DOF)")
     t = control_period * np.arange(n_periods + 1)
     states = np.empty((n_periods + 1, model.n_states))
     ccs = np.empty(n_periods + 1)
