@@ -108,22 +108,31 @@ def initial_guess(omega, k, n, w_ref):
     return np.concatenate((theta, pr))
 
 
-def fit(omega, k, n, penalty=30.0):
+def fit(omega, k, n, floor, penalty=30.0):
+    """Weighted fit: each residual is divided by |K_bem(ω)| + floor·max|K_bem| (Re part by |B| + …), so
+    a small ``floor`` fits the damping well where it is small (the wave band's low end) and a large one
+    minimises the absolute error."""
     w_ref = float(omega[np.argmax(np.abs(k))])
     scale = float(np.max(np.abs(k)))
     theta0 = initial_guess(omega, k, n, w_ref)
+    w_imag = 1.0 / (np.abs(k) + floor * scale)
+    w_real = 1.0 / (np.abs(k.real) + floor * scale)
 
     def residuals(theta):
         q, p = unpack(theta, n, w_ref)
-        e = (evaluate(q, p, omega) - k) / scale
+        e = evaluate(q, p, omega) - k
         dense = evaluate(q, p, DENSE)
         # relative to the local size of K, so a sign change far out in the tails counts as much as one in band
         neg = np.minimum(dense.real / (np.abs(dense) + 1e-12 * scale) - MARGIN, 0.0)
-        return np.concatenate([e.real, e.imag, penalty * neg])
+        return np.concatenate([e.real * w_real, e.imag * w_imag, penalty * neg])
 
-    best = least_squares(residuals, theta0, method="lm", max_nfev=20000, xtol=1e-14, ftol=1e-14)
-    q, p = unpack(best.x, n, w_ref)
-    return q, p, scale
+    for _ in range(4):  # raise the passivity penalty until the exact check passes
+        best = least_squares(residuals, theta0, method="lm", max_nfev=20000, xtol=1e-14, ftol=1e-14)
+        q, p = unpack(best.x, n, w_ref)
+        if is_passive(realise(q, p)):
+            return q, p
+        penalty *= 10.0
+    raise SystemExit(f"order {n}: no passive fit found (last penalty {penalty / 10:g})")
 
 
 def realise(q, p) -> RadiationStateSpace:
@@ -159,14 +168,22 @@ def fit_errors(ss, omega, k):
     return float(np.max(e)), float(np.sqrt(np.mean(e ** 2))), margin
 
 
-def yaml_block(name, ss, order, errors, indent="  "):
+def band_error(ss, omega, k, band=(1.0, 8.0), significant=0.05):
+    """Largest |B_fit − B_bem| / B_bem on ``band`` [rad/s] where B_bem > ``significant``·max B_bem."""
+    sel = (omega >= band[0]) & (omega <= band[1]) & (k.real > significant * k.real.max())
+    return float(np.max(np.abs(ss.transfer(omega[sel]).real - k.real[sel]) / k.real[sel]))
+
+
+def yaml_block(name, ss, order, floor, errors, b_error, indent="  "):
     mx, rms, margin = errors
     rows = ",\n".join(f"{indent}     [{', '.join(f'{v:.17g}' for v in row)}]" for row in ss.A)
     poles = ", ".join(f"{p:.4g}" for p in np.linalg.eigvals(ss.A))
     return (f"{indent}{name}:\n"
             f"{indent}  order: {order}\n"
-            f"{indent}  # fit error vs BEM: max {100 * mx:.2f} %, rms {100 * rms:.2f} % of max|K|; passivity margin "
-            f"min Re K / max B = {margin:.2e}\n"
+            f"{indent}  weight_floor: {floor:g}  # residual weight 1/(|K| + floor·max|K|), scripts/fit_radiation.py\n"
+            f"{indent}  # fit error vs BEM: max {100 * mx:.2f} %, rms {100 * rms:.2f} % of max|K|; damping B within "
+            f"{100 * b_error:.1f} % on 1-8 rad/s (B > 5 % of max);\n"
+            f"{indent}  # passive (exact check); min Re K / max B on 1e-3..1e4 rad/s = {margin:.2e}\n"
             f"{indent}  # poles [1/s]: {poles}\n"
             f"{indent}  A: [\n{rows}]\n"
             f"{indent}  B: [{', '.join(f'{v:.17g}' for v in ss.B)}]\n"
@@ -190,14 +207,16 @@ def main(argv=None):
     blocks = []
     for dof, order in (("heave", args.order_heave), ("surge", args.order_surge)):
         k = bem.radiation_kernel(dof)
-        q, p, _ = fit(bem.omega, k, order)
+        floor = float(rad.get(dof, {}).get("weight_floor", 0.1))
+        q, p = fit(bem.omega, k, order, floor)
         ss = realise(q, p)
         errors = fit_errors(ss, bem.omega, k)
         crossings = passivity_crossings(ss)
-        print(f"{dof}: order {order}, max err {100 * errors[0]:.2f} %, rms {100 * errors[1]:.2f} %, "
+        print(f"{dof}: order {order}, floor {floor}, max err {100 * errors[0]:.2f} %, rms {100 * errors[1]:.2f} %, "
+              f"band B err {100 * band_error(ss, bem.omega, k):.1f} %, "
               f"passivity margin {errors[2]:.2e}, crossings {crossings}, passive {is_passive(ss)}, "
               f"poles {np.linalg.eigvals(ss.A)}")
-        blocks.append(yaml_block(dof, ss, order, errors))
+        blocks.append(yaml_block(dof, ss, order, floor, errors, band_error(ss, bem.omega, k)))
     block = "radiation:  # made by scripts/fit_radiation.py; body coordinates: rate [m/s] -> force [N]\n" + \
         "".join(blocks)
     new, count = re.subn(r"^radiation:.*?(?=^\S|\Z)", block, text, flags=re.S | re.M)
