@@ -10,5 +10,6 @@
     record_csv: ""              # a measured (t [s], eta [m]) CSV instead of the preset; "" = none
     record_method: cubic        # cubic | linear: interpolation of the record (docs/waves.md)
     frame_id: float_reference
+    wait_for_subscribers: 1     # the stream starts once this many wave/elevation subscriptions matched
     wall_clock_period: 0.02     # s: publishing tick without use_sim_time
     diagnostics_period: 1.0     # s of wall time

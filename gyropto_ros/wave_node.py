@@ -36,6 +36,7 @@ DEFAULTS = {
     "record_csv": "",  # a measured (t, η) CSV instead of a preset
     "record_method": "cubic",  # cubic | linear
     "frame_id": "float_reference",
+    "wait_for_subscribers": 1,  # the stream starts once this many wave/elevation subscriptions matched
     "wall_clock_period": 0.02,  # s: publishing tick without use_sim_time
     "diagnostics_period": 1.0,  # s of wall time
 }
@@ -61,6 +62,8 @@ def _check(values: dict) -> None:
             f"preview_horizon = {values['preview_horizon']} s (with history = {values['history']} s) at "
             f"sample_rate = {rate} Hz in {where}: {burst:.0f} samples in flight exceed the wave stream's "
             f"queue depth {depth}: must be (preview_horizon + history) * sample_rate <= {depth}")
+    if values["wait_for_subscribers"] < 0:
+        raise ConfigError(f"wait_for_subscribers = {values['wait_for_subscribers']} in {where}: must be >= 0")
     if values["seed"] < -1:
         raise ConfigError(f"seed = {values['seed']} in {where}: must be >= 0 (or -1: the preset's seed)")
     if values["record_method"] not in METHODS:
@@ -105,16 +108,19 @@ class WaveNode(Node):
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
         self.description_pub.publish(String(data=json.dumps(self.describe())))
 
-        # the stream up to start + preview_horizon, before any /clock
-        self.publish_up_to(self.stream.start_ns)
+        # The stream starts (up to start + preview_horizon, before any /clock) once its consumer listens:
+        # wave/elevation is VOLATILE, so samples sent before a subscription matched would be lost to it.
+        self.started = False
+        self.last_clock_ns: int | None = None
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.start_timer = self.create_timer(0.01, self.start_when_heard, clock=steady)
 
         # subscriptions / timers → callbacks
         if self.sim_time:
             self.create_subscription(ClockMsg, contract.CLOCK, self.on_clock, contract.CLOCK_QOS)
         else:
             self.create_timer(self.values["wall_clock_period"], self.on_wall_tick)
-        self.create_timer(self.values["diagnostics_period"], self.publish_diagnostics,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.create_timer(self.values["diagnostics_period"], self.publish_diagnostics, clock=steady)
         self.get_logger().info(
             f"{self.source.name}: {self.values['sample_rate']:g} Hz, preview {self.values['preview_horizon']:g} s, "
             f"{'sim time (/clock)' if self.sim_time else 'wall clock'}")
@@ -126,11 +132,24 @@ class WaveNode(Node):
                 "clock": "sim" if self.sim_time else "wall"}
 
     # callbacks
+    def start_when_heard(self) -> None:
+        if self.elevation_pub.get_subscription_count() < self.values["wait_for_subscribers"]:
+            return
+        self.started = True
+        self.destroy_timer(self.start_timer)
+        if self.sim_time:
+            self.publish_up_to(self.stream.start_ns if self.last_clock_ns is None else self.last_clock_ns)
+        else:
+            self.on_wall_tick()
+
     def on_clock(self, msg: ClockMsg) -> None:
-        self.publish_up_to(msg.clock.sec * NS + msg.clock.nanosec)
+        self.last_clock_ns = msg.clock.sec * NS + msg.clock.nanosec
+        if self.started:
+            self.publish_up_to(self.last_clock_ns)
 
     def on_wall_tick(self) -> None:
-        self.publish_up_to(self.get_clock().now().nanoseconds)
+        if self.started:
+            self.publish_up_to(self.get_clock().now().nanoseconds)
 
     def publish_up_to(self, now_ns: int) -> None:
         batch = self.stream.update(now_ns)
@@ -156,8 +175,11 @@ class WaveNode(Node):
             "clock": "none" if now is None else f"{now * 1e-9:.9f}",
             "lead": "none" if last is None or now is None else f"{(last - now) * 1e-9:.6f}",
             "ended": self.stream.ended,
+            "subscribers": self.elevation_pub.get_subscription_count(),
         }
-        message = self.last_event
+        message = self.last_event if self.started else (
+            f"waiting for {self.values['wait_for_subscribers']} subscriber(s) of "
+            f"{contract.absolute(contract.WAVE_ELEVATION)}")
         stamp = Time(nanoseconds=now or 0).to_msg()
         self.diagnostics_pub.publish(diagnostic_array(stamp, [
             status("gyropto/wave_node", self.level, message, values)]))

@@ -90,3 +90,10 @@ def test_a_measured_record_ends_once_with_an_event():
 def test_invalid_stream_parameters_are_refused(kwargs, key):
     with pytest.raises(ConfigError, match=key):
         SampleStream(regular(2.0, 0.1), **kwargs)
+
+
+def test_a_first_update_long_after_start_time_does_not_back_fill():
+    stream = SampleStream(regular(2.0, 0.1), 50.0, 2.0, history=0.5)
+    batch = stream.update(600 * NS)  # e.g. the first subscriber came 10 min after start-up
+    assert batch.stamps[0] == 600 * NS - NS // 2 and batch.stamps[-1] == 602 * NS
+    assert batch.event is None

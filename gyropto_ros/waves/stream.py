@@ -8,8 +8,8 @@ the origin is 0, so sea time is ROS time; in wall-clock mode the node picks the 
 Rules of ``update(now)``:
 
 - publish every sample with stamp ≤ now + preview_horizon not yet published, in stamp order;
-- the stream starts at ``start_time − history`` (never before stamp 0 or a record's start); the first
-  update should be at ``start_time`` (the node makes it at start-up, before any /clock);
+- the stream starts at ``start_time − history`` (never before stamp 0 or a record's start), or at
+  ``now − history`` if the first update comes more than ``max(1 s, preview_horizon)`` after start_time;
 - time going back (sim reset, bag loop) restarts the stream at ``now − history``, reported as an event;
 - time leaping forward by more than ``max(1 s, preview_horizon)`` in one update does not back-fill the
   past: the stream resumes at ``now − history``, reported as an event;
@@ -108,8 +108,9 @@ class SampleStream:
         """The samples to publish when the clock reads ``now_ns`` [ns] (see the module rules)."""
         now_ns = int(now_ns)
         event = None
-        if self.next_index is None:
-            self._restart_at(self.start_ns - self.history_ns)
+        if self.next_index is None:  # the first update: from the start, unless that is long past
+            late = now_ns - self.start_ns > self.jump_ns
+            self._restart_at((now_ns if late else self.start_ns) - self.history_ns)
         if self.last_now_ns is None:
             pass
         elif now_ns < self.last_now_ns:
