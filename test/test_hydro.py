@@ -217,3 +217,21 @@ def test_hydrodynamics_and_excitation_run_without_capytaine():
                          env={"PYTHONPATH": str(ROOT), "PATH": "/usr/bin:/bin"})
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
+
+
+def test_fit_script_reproduces_the_stored_fits(bem):
+    """scripts/fit_radiation.py, rerun on the stored BEM table, gives the stored kernels (same function to
+    1e-6 of max |K|): the yaml and the script that made it agree."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("fit_radiation", ROOT / "scripts" / "fit_radiation.py")
+    fit_radiation = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(fit_radiation)
+    stored = load_yaml(config_dir() / "hydro.yaml")["radiation"]
+    for dof in ("heave", "surge"):
+        k = bem.radiation_kernel(dof)
+        q, p = fit_radiation.fit(bem.omega, k, stored[dof]["order"], stored[dof]["weight_floor"])
+        new = fit_radiation.realise(q, p)
+        old = RadiationStateSpace.from_mapping(stored, dof)
+        w = np.geomspace(0.05, 100.0, 500)
+        assert np.max(np.abs(new.transfer(w) - old.transfer(w))) <= 1e-6 * np.max(np.abs(k))
