@@ -24,7 +24,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from gyropto_ros.config import ConfigError
 
@@ -122,7 +121,11 @@ class MeasuredRecord:
         object.__setattr__(self, "raw_elevation", eta)
         object.__setattr__(self, "sample_rate", rate)
         object.__setattr__(self, "lines", lines)
-        spline = CubicSpline(t, eta, bc_type="not-a-knot") if self.method == "cubic" else None
+        spline = None
+        if self.method == "cubic":
+            from scipy.interpolate import CubicSpline  # here: importing scipy.interpolate costs wave_node 0.6 s
+
+            spline = CubicSpline(t, eta, bc_type="not-a-knot")
         object.__setattr__(self, "_spline", spline)
         first, last = math.ceil(t[0] * rate - 1e-9), math.floor(t[-1] * rate + 1e-9)
         grid = np.arange(first, last + 1) / rate
