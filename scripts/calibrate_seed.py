@@ -17,11 +17,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from dataclasses import replace
+from pathlib import Path
 
-from gyropto_ros.jobs.reproduce import check_targets, seed_run, seed_sea, summarise
-from gyropto_ros.model import SpectralExcitation, load_device, load_hydrodynamics
-from gyropto_ros.waves import Sea
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the checkout's gyropto_ros first
+
+from gyropto_ros.jobs.reproduce import check_targets, seed_run, seed_sea, summarise  # noqa: E402
+from gyropto_ros.model import SpectralExcitation, load_device, load_hydrodynamics  # noqa: E402
+from gyropto_ros.waves import Sea  # noqa: E402
 
 
 def with_second_amplitude(sea: Sea, a2: float) -> Sea:
