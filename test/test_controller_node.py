@@ -1,0 +1,244 @@
+"""controller_node as a process (ros_harness): one command per measurement, watchdog, bad input, parameters,
+lifecycle, rig options."""
+
+import importlib
+import math
+import time
+
+import pytest
+from ros_harness import interrupt, ros_arguments, start, wait_for_node
+
+from gyropto_ros.io import contract
+
+pytestmark = pytest.mark.ros
+
+Float64 = importlib.import_module("std_msgs.msg").Float64
+Float64MultiArray = importlib.import_module("std_msgs.msg").Float64MultiArray
+JointState = importlib.import_module("sensor_msgs.msg").JointState
+DiagnosticArray = importlib.import_module("diagnostic_msgs.msg").DiagnosticArray
+DT = 0.005
+SAFE = 0.052  # coupling_cc_safe of config/controller.yaml
+
+
+class Rig:
+    """The test's side of the contract: publishes joint_states, collects what the controller says."""
+
+    def __init__(self, context, joint_names=contract.JOINT_NAMES, command_topic=None, multi=False):
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+
+        self.node = Node("test_rig", namespace=contract.NAMESPACE, context=context)
+        self.names = list(joint_names)
+        self.pub = self.node.create_publisher(JointState, contract.JOINT_STATES, contract.MEASUREMENT_PUBLISH)
+        self.commands, self.estimates, self.diagnostics = [], [], []
+        kind = Float64MultiArray if multi else Float64
+        self.node.create_subscription(kind, command_topic or contract.CC_COMMAND,
+                                      lambda m: self.commands.append(m.data[0] if multi else m.data), 100)
+        self.node.create_subscription(JointState, contract.CONTROLLER_ESTIMATE, self.estimates.append, 100)
+        self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self.on_diag, 100)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.command_topic = contract.absolute(command_topic or contract.CC_COMMAND)
+        self.k = 0
+
+    def on_diag(self, msg):
+        for s in msg.status:
+            if s.name.startswith("controller_node"):
+                self.diagnostics.append((s.level[0] if isinstance(s.level, bytes) else s.level, s.message,
+                                         {kv.key: kv.value for kv in s.values}))
+
+    def spin(self, seconds, until=None):
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.01)
+            if until is not None and until():
+                return True
+        return until is None
+
+    def wait_connected(self, timeout=10.0):
+        return self.spin(timeout, lambda: self.pub.get_subscription_count() > 0
+                         and self.node.count_publishers(self.command_topic) > 0
+                         and self.node.count_publishers(contract.absolute(contract.CONTROLLER_ESTIMATE)) > 0)
+
+    def measurement(self, positions=None):
+        t = self.k * DT
+        msg = JointState()
+        msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int(round((t - int(t)) * 1e9))
+        msg.name = self.names
+        msg.position = positions if positions is not None else [0.01, 0.02, -70.0 * t / 22.54, -70.0 * t, -69.0 * t]
+        self.k += 1
+        return msg
+
+    def lockstep(self, n, positions=None):
+        """Publish n measurements, each after the command for the previous one arrived."""
+        for _ in range(n):
+            expected = len(self.commands) + 1
+            self.pub.publish(self.measurement(positions))
+            assert self.spin(2.0, lambda e=expected: len(self.commands) >= e), (
+                f"no command for measurement {self.k} (got {len(self.commands)})")
+            assert len(self.commands) == expected, f"measurement {self.k} answered more than once"
+
+    def close(self):
+        self.executor.remove_node(self.node)
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def seen(context, proc):
+    """controller_node is in the graph (watched by an observer of its own: a node spins in one executor)."""
+    from rclpy.node import Node
+
+    observer = Node("test_observer", context=context)
+    try:
+        return wait_for_node(observer, "controller_node", proc=proc)
+    finally:
+        observer.destroy_node()
+
+
+@pytest.fixture(scope="module")
+def context():
+    import rclpy
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    yield ctx
+    if ctx.ok():
+        rclpy.shutdown(context=ctx)
+
+
+@pytest.fixture(scope="module")
+def controller(context, tmp_path_factory):
+    log = tmp_path_factory.mktemp("controller")
+    proc = start("controller_node", *ros_arguments({"coupling_cc_nominal": 0.1, "coupling_cc_rate_max": 1.0}),
+                 log_dir=log)
+    assert seen(context, proc), (log / "controller_node.log").read_text()
+    rig = Rig(context)
+    assert rig.wait_connected(), "controller_node never subscribed joint_states"
+    rig.spin(0.5)
+    yield proc, rig, log
+    rig.close()
+    code, seconds = interrupt(proc)
+    assert code == 0 and seconds < 5.0, (code, seconds, (log / "controller_node.log").read_text())
+
+
+def test_answers_each_measurement_exactly_once_with_command_and_estimate(controller):
+    _, rig, _ = controller
+    rig.commands.clear(), rig.estimates.clear()
+    rig.lockstep(300)
+    rig.spin(0.05)  # nothing more may come (shorter than the watchdog timeout)
+    assert len(rig.commands) == 300
+    assert len(rig.estimates) == 300
+    last = rig.estimates[-1]
+    assert list(last.name) == ["spin_axis", "flywheel", "slip"]
+    assert last.velocity[0] == pytest.approx(-70.0, abs=0.5)
+    assert last.velocity[2] == pytest.approx(1.0, abs=0.2)
+    assert 0 < last.effort[2] < 0.01  # slip variance [rad²/s²]
+    # the law went from the safe value to the configured nominal under the rate limit
+    assert rig.commands[0] == pytest.approx(SAFE, abs=0.003)
+    assert rig.commands[-1] == pytest.approx(0.1, abs=0.003)
+    steps = [abs(b - a) for a, b in zip(rig.commands, rig.commands[1:], strict=False)]
+    assert max(steps) <= 1.0 * DT + 1e-9
+
+
+def test_nan_measurement_is_answered_rejected_and_counted(controller):
+    _, rig, _ = controller
+    before = len(rig.commands)
+    held = rig.commands[-1]
+    rig.lockstep(1, positions=[math.nan] * 5)
+    assert len(rig.commands) == before + 1 and rig.commands[-1] == held
+    assert rig.spin(2.0, lambda: any(d[2].get("rejected_measurements") == "1" for d in rig.diagnostics))
+
+
+def test_stale_input_commands_safe_cc_and_says_so_on_diagnostics(controller):
+    _, rig, _ = controller
+    rig.lockstep(20)
+    assert rig.commands[-1] == pytest.approx(0.1, abs=0.003)
+    n = len(rig.commands)
+    rig.diagnostics.clear()
+    assert rig.spin(2.0, lambda: len(rig.commands) > n), "no safe command after the measurements stopped"
+    assert rig.commands[n] == SAFE
+    assert rig.spin(2.0, lambda: any(d[2].get("watchdog") == "stale" for d in rig.diagnostics))
+    stale = next(d for d in rig.diagnostics if d[2].get("watchdog") == "stale")
+    assert stale[0] == 3  # DiagnosticStatus.STALE
+    rig.spin(0.5)
+    assert len(rig.commands) == n + 1, "the watchdog commands the safe c_c once"
+    # resumes: the law ramps back from the safe value
+    rig.lockstep(10)
+    assert SAFE < rig.commands[-1] < 0.1
+
+
+def call(rig, srv_type, name, request, timeout=5.0):
+    client = rig.node.create_client(srv_type, name)
+    assert client.wait_for_service(timeout_sec=timeout), name
+    future = client.call_async(request)
+    rig.spin(timeout, future.done)
+    rig.node.destroy_client(client)
+    return future.result()
+
+
+def test_runtime_parameters_are_validated_and_bad_ones_rejected_with_a_reason(controller):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+
+    _, rig, _ = controller
+
+    def setp(name, value):
+        req = SetParameters.Request()
+        req.parameters = [Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                                    double_value=value))]
+        return call(rig, SetParameters, "/gyropto/controller_node/set_parameters", req).results[0]
+
+    bad = setp("coupling_cc_max", -1.0)
+    assert not bad.successful and "coupling_cc_max = -1.0" in bad.reason and "coupling_cc_min" in bad.reason
+    good = setp("law_deficit_gain", 2.0)
+    assert good.successful, good.reason
+
+
+def test_deactivate_publishes_the_safe_cc_and_stops_answering(controller):
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+
+    _, rig, _ = controller
+    rig.lockstep(40)
+    assert rig.commands[-1] > SAFE + 0.01
+    n = len(rig.commands)
+    req = ChangeState.Request()
+    req.transition.id = Transition.TRANSITION_DEACTIVATE
+    assert call(rig, ChangeState, "/gyropto/controller_node/change_state", req).success
+    assert rig.spin(2.0, lambda: len(rig.commands) > n)
+    assert rig.commands[n] == SAFE
+    rig.pub.publish(rig.measurement())
+    rig.spin(0.5)
+    assert len(rig.commands) == n + 1, "an inactive controller does not answer"
+
+
+def test_bad_parameter_refuses_to_start_with_exit_2_naming_it(tmp_path):
+    proc = start("controller_node", *ros_arguments({"coupling_cc_max": -1.0}), log_dir=tmp_path)
+    try:
+        code = proc.wait(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    log = (tmp_path / "controller_node.log").read_text()
+    assert code == 2, log
+    assert "coupling_cc_max = -1.0" in log and "must be > coupling_cc_min" in log
+
+
+def test_rig_options_renamed_joints_and_float64_multi_array_commands(context, tmp_path):
+    """A ros2_control rig: its own joint names and a forward_command_controller topic."""
+    names = ["gimbal_pitch", "gimbal_yaw", "ring_joint", "spin_joint", "flywheel_joint"]
+    topic = "/coupling_controller/commands"
+    proc = start("controller_node", *ros_arguments({"joint_names": names, "command_output": "float64_multi_array",
+                                                     "command_topic": topic}), log_dir=tmp_path)
+    assert seen(context, proc), (tmp_path / "controller_node.log").read_text()
+    rig = Rig(context, joint_names=names, command_topic=topic, multi=True)
+    try:
+        assert rig.wait_connected()
+        rig.spin(0.5)
+        rig.lockstep(200)
+        assert len(rig.commands) == 200 and rig.commands[0] == pytest.approx(SAFE, abs=0.003)
+        assert rig.estimates[-1].velocity[0] == pytest.approx(-70.0, abs=0.5)  # joints found by their names
+    finally:
+        rig.close()
+        code, _ = interrupt(proc)
+    assert code == 0
