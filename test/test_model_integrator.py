@@ -61,6 +61,7 @@ def _adaptive(model, x0, duration, cc):
     return solve_ivp(f, (0.0, duration), x0, method="DOP853", rtol=1e-11, atol=1e-11).y[:, -1]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("dof", [3, 4])
 def test_fixed_step_agrees_with_tight_adaptive_solution_at_the_default_step(dof):
     """State error after 20 s of a two-harmonic sea, relative to each component's scale (max(|x|, 1)):
