@@ -1,18 +1,177 @@
-"""sim_node: skeleton (foundation). Replaced by the sim node issue."""
+"""sim_node: the GyroPTO model on ROS 2, driven by the wave topic, in lockstep or in real time.
 
+A thin shell over ``gyropto_ros.model.sim_core.SimCore`` (docs/simulator.md): parameters (defaults from
+``config/sim.yaml`` and the device file) → ``SimConfig`` → ``build_core`` → subscriptions that hand η samples
+and ``c_c`` commands to the core → a loop owned by the main thread that integrates one control period at a
+time and publishes ``joint_states`` (measured), ``sim/truth``, ``generator/power``, ``coupling/cc_applied``
+and ``/clock``; ``/diagnostics`` from a timer. No callback ever waits for another message.
+"""
+
+from __future__ import annotations
+
+import time
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from geometry_msgs.msg import PointStamped
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
 
-from gyropto_ros.io.contract import NAMESPACE
-from gyropto_ros.io.node_support import run_node
+from gyropto_ros.io import contract
+from gyropto_ros.io.node_support import declare, diagnostic_array, run_node, status
+from gyropto_ros.model.sim_core import NODE_KEY, SimConfig, build_core, parameter_defaults
+
+BUSY_WAIT = 3e-4  # s: real time spins the last bit before a deadline instead of sleeping through it
+FIRST_WAVE_CLOCK_PERIOD = 0.5  # s wall: /clock is re-sent while waiting for the first η sample
+FLUSH = 0.3  # s wall: spin before exiting at the end of `duration`, so reliable messages get out
+LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
+
+
+def _stamp(t: float) -> Time:
+    ns = int(round(t * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 class SimNode(Node):
     def __init__(self):
-        super().__init__("sim_node", namespace=NAMESPACE)
+        super().__init__("sim_node", namespace=contract.NAMESPACE)
+        # parameters → the pure core
+        device_file = declare(self, {"device_file": parameter_defaults()["device_file"]})["device_file"]
+        values = declare(self, {k: v for k, v in parameter_defaults(device_file).items() if k != "device_file"})
+        self.config = SimConfig.from_parameters(dict(values, device_file=device_file),
+                                                source=f"sim_node parameters ({NODE_KEY} of config/sim.yaml)")
+        self.core = build_core(self.config)
+
+        # publishers
+        self._pub_joint_states = self.create_publisher(JointState, contract.JOINT_STATES, contract.MEASUREMENT_PUBLISH)
+        self._pub_truth = self.create_publisher(JointState, contract.SIM_TRUTH, contract.MEASUREMENT_PUBLISH)
+        self._pub_power = self.create_publisher(Float64, contract.GENERATOR_POWER, contract.MEASUREMENT_PUBLISH)
+        self._pub_cc_applied = self.create_publisher(Float64, contract.CC_APPLIED, contract.MEASUREMENT_PUBLISH)
+        self._pub_clock = self.create_publisher(Clock, contract.CLOCK, contract.CLOCK_QOS)
+        self._pub_diagnostics = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS,
+                                                  contract.DIAGNOSTICS_QOS)
+        # subscriptions: callbacks only hand the value to the core
+        self.create_subscription(PointStamped, contract.WAVE_ELEVATION, self._on_wave, contract.WAVE_STREAM)
+        self.create_subscription(Float64, contract.CC_COMMAND, self._on_command, contract.COMMAND)
+        self.create_timer(self.config.diagnostics_period, self.publish_diagnostics)
+
+        self._spinner = SingleThreadedExecutor(context=self.context)
+        self._spinner.add_node(self)
+        self._measured_msg = JointState(name=list(contract.JOINT_NAMES))
+        self._truth_msg = JointState(name=list(contract.JOINT_NAMES))
+        self.get_logger().info(
+            f"{self.config.mode}, {self.config.control_rate:g} Hz, {self.config.dof}-DOF, "
+            f"c_c in [{self.config.coupling_cc_min:g}, {self.config.coupling_cc_max:g}] N m s, "
+            f"device {self.core.model.device.source}; waiting for {contract.absolute(contract.WAVE_ELEVATION)}")
+
+    # ---- callbacks -------------------------------------------------------------------------------------
+    def _on_wave(self, msg: PointStamped) -> None:
+        self.core.on_wave_sample(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, msg.point.z)
+
+    def _on_command(self, msg: Float64) -> None:
+        self.core.on_command(msg.data)
+
+    def publish_diagnostics(self) -> None:
+        level, message, values = self.core.diagnostics()
+        s = status(f"{self.get_name()}: simulator", LEVELS[level], message, values)
+        self._pub_diagnostics.publish(diagnostic_array(self.get_clock().now().to_msg(), [s]))
+
+    # ---- publishing --------------------------------------------------------------------------------------
+    def publish_clock(self) -> None:
+        self._pub_clock.publish(Clock(clock=_stamp(self.core.time)))
+
+    def publish_sample(self) -> None:
+        s = self.core.sample()
+        stamp = _stamp(s.time)
+        effort = s.effort.tolist()
+        m, tr = self._measured_msg, self._truth_msg
+        m.header.stamp = tr.header.stamp = stamp
+        m.position, m.velocity, m.effort = s.measured_positions.tolist(), s.measured_velocities.tolist(), effort
+        tr.position, tr.velocity, tr.effort = s.positions.tolist(), s.velocities.tolist(), effort
+        self._pub_clock.publish(Clock(clock=stamp))
+        self._pub_truth.publish(tr)
+        self._pub_power.publish(Float64(data=s.generator_power))
+        self._pub_cc_applied.publish(Float64(data=s.coupling_cc))
+        self._pub_joint_states.publish(m)  # last: the controller's reply can only come after all the others
+
+    # ---- waiting -----------------------------------------------------------------------------------------
+    def _spin(self, timeout: float) -> None:
+        if not self.context.ok():
+            raise ExternalShutdownException()
+        self._spinner.spin_once(timeout_sec=timeout)
+
+    def _spin_until(self, done, timeout: float) -> bool:
+        """spin_once until ``done()`` or ``timeout`` [s wall] passes; True if done."""
+        deadline = time.monotonic() + timeout
+        while not done():
+            remaining = deadline - time.monotonic()
+            if remaining <= 0:
+                return False
+            self._spin(min(remaining, 0.1))
+        return True
+
+    def _wait_for_first_wave(self) -> None:
+        """Wait (as long as it takes, SIGINT still works) for the first η sample; /clock re-sent meanwhile."""
+        while not self.core.waves_started:
+            self.publish_clock()
+            self._spin_until(lambda: self.core.waves_started, FIRST_WAVE_CLOCK_PERIOD)
+
+    def _sleep_until(self, deadline: float) -> None:
+        while deadline - time.monotonic() > BUSY_WAIT:
+            self._spin(deadline - time.monotonic() - BUSY_WAIT)
+        while time.monotonic() < deadline:
+            pass
+
+    # ---- the loops -----------------------------------------------------------------------------------------
+    def run(self) -> None:
+        self._wait_for_first_wave()
+        self.core.warm_up()
+        if not self._spin_until(self.core.waves_ready, self.config.wave_timeout):
+            self.core.note_wave_stall()
+        if self.config.mode == "lockstep":
+            self._run_lockstep()
+        else:
+            self._run_real_time()
+        self._spin_until(lambda: False, FLUSH / 2)  # late replies are counted in the last diagnostics
+        self.publish_diagnostics()
+        self._spin_until(lambda: False, FLUSH / 2)
+        self.get_logger().info(f"duration {self.config.duration:g} s reached: done")
+
+    def _run_lockstep(self) -> None:
+        core, cfg = self.core, self.config
+        while True:
+            if core.wait_for_waves and not core.waves_ready():
+                if not self._spin_until(core.waves_ready, cfg.wave_timeout):
+                    core.note_wave_stall()
+            self.publish_sample()
+            if core.finished:
+                return
+            if core.wait_for_command:
+                if not self._spin_until(lambda: core.command_arrived, cfg.command_timeout):
+                    core.note_command_timeout()
+            else:
+                self._spin(0.0)
+            core.step()
+
+    def _run_real_time(self) -> None:
+        core = self.core
+        start = time.monotonic()
+        self.publish_sample()
+        while not core.finished:
+            core.step()
+            deadline = start + core.time
+            self._sleep_until(deadline)
+            core.note_lateness(time.monotonic() - deadline)
+            if not core.waves_ready():
+                core.note_wave_stall()
+            self.publish_sample()
 
 
 def main(args=None):
-    return run_node(SimNode, args)
+    return run_node(SimNode, args, spin=lambda node: node.run())
 
 
 if __name__ == "__main__":
