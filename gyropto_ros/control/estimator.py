@@ -31,7 +31,7 @@ N_STATES = 5
 SPIN_ANGLE, SPIN_SPEED, SPIN_ACCEL, FLY_ANGLE, FLY_SPEED = range(N_STATES)
 AMBIGUOUS_ANGLE_STD = math.pi / 3  # [rad] beyond this a wrapped innovation may pick the wrong turn
 _H = np.array([[1.0, 0, 0, 0, 0], [0, 0, 0, 1.0, 0]])
-_TAYLOR_ORDER = 8
+_EYE = np.eye(2 * N_STATES)
 
 
 def wrap(angle):
@@ -40,14 +40,19 @@ def wrap(angle):
 
 
 def _expm(m: np.ndarray, norm: float) -> np.ndarray:
-    """exp(m) by scaling and squaring of a Taylor series; ``norm`` decides the scaling (for Van Loan's
-    block matrix this is the norm of the dynamics block only: the noise block enters linearly)."""
+    """exp(m) for Van Loan's 10×10 block matrix: scaling and squaring of a Taylor series whose order makes
+    the truncation < 1e-16 relative. ``norm`` bounds the dynamics block only: the noise block enters
+    exp(m) linearly, so it does not set the scaling."""
     squarings = max(0, int(math.ceil(math.log2(norm / 0.25)))) if norm > 0.25 else 0
-    a = m / (2.0**squarings)
-    eye = np.eye(m.shape[0])
-    out = eye + a / _TAYLOR_ORDER
-    for k in range(_TAYLOR_ORDER - 1, 0, -1):
-        out = eye + (a @ out) / k
+    a = m / (2.0**squarings) if squarings else m
+    x = norm / (2.0**squarings)
+    order, term = 1, x
+    while term > 1e-16 and order < 12:
+        order += 1
+        term *= x / order
+    out = _EYE + a / order
+    for k in range(order - 1, 0, -1):
+        out = _EYE + (a @ out) / k
     for _ in range(squarings):
         out = out @ out
     return out
@@ -78,7 +83,6 @@ class SlipEstimator:
         self.configure(config)
         self.stamp: float | None = None
         self.nis: float = float("nan")
-        self._cache_key = None
         self._cache = None
 
     def configure(self, config: ControllerConfig) -> None:
@@ -88,6 +92,7 @@ class SlipEstimator:
         r = q * q / 12.0 + config.encoder_noise**2
         self.kf.R = np.diag([r, r])
         self._cache_key = None
+        self._parts = None
 
     @property
     def initialised(self) -> bool:
@@ -106,27 +111,37 @@ class SlipEstimator:
         self.stamp = stamp
         self.nis = float("nan")
 
-    def transition(self, dt: float, coupling_cc: float) -> tuple[np.ndarray, np.ndarray]:
-        """Exact discretisation (F, Q) over ``dt`` [s] with the applied ``coupling_cc`` [N m s]."""
-        key = (dt, coupling_cc)
-        if key == self._cache_key:
-            return self._cache
+    def _van_loan_parts(self) -> tuple[np.ndarray, np.ndarray]:
+        """Van Loan's block matrix per unit dt, split as ``base + coupling_cc · per_cc``."""
         c = self.config
         jp = c.inertia_flywheel_polar
-        a = np.zeros((N_STATES, N_STATES))
-        a[SPIN_ANGLE, SPIN_SPEED] = 1.0
-        a[SPIN_SPEED, SPIN_ACCEL] = 1.0
-        a[FLY_ANGLE, FLY_SPEED] = 1.0
-        a[FLY_SPEED, SPIN_SPEED] = coupling_cc / jp
-        a[FLY_SPEED, FLY_SPEED] = -(coupling_cc + c.generator_cg) / jp
+        a0 = np.zeros((N_STATES, N_STATES))
+        a0[SPIN_ANGLE, SPIN_SPEED] = a0[SPIN_SPEED, SPIN_ACCEL] = a0[FLY_ANGLE, FLY_SPEED] = 1.0
+        a0[FLY_SPEED, FLY_SPEED] = -c.generator_cg / jp
+        a1 = np.zeros((N_STATES, N_STATES))
+        a1[FLY_SPEED, SPIN_SPEED], a1[FLY_SPEED, FLY_SPEED] = 1.0 / jp, -1.0 / jp
         qc = np.zeros((N_STATES, N_STATES))
         qc[SPIN_ACCEL, SPIN_ACCEL] = c.spin_axis_jerk_density
         qc[FLY_SPEED, FLY_SPEED] = c.flywheel_accel_density
-        m = np.zeros((2 * N_STATES, 2 * N_STATES))
-        m[:N_STATES, :N_STATES] = -a * dt
-        m[:N_STATES, N_STATES:] = qc * dt
-        m[N_STATES:, N_STATES:] = a.T * dt
-        e = _expm(m, float(np.abs(a).sum(axis=0).max() * dt))
+        base = np.zeros((2 * N_STATES, 2 * N_STATES))
+        base[:N_STATES, :N_STATES], base[:N_STATES, N_STATES:], base[N_STATES:, N_STATES:] = -a0, qc, a0.T
+        per_cc = np.zeros_like(base)
+        per_cc[:N_STATES, :N_STATES], per_cc[N_STATES:, N_STATES:] = -a1, a1.T
+        return base, per_cc
+
+    def transition(self, dt: float, coupling_cc: float) -> tuple[np.ndarray, np.ndarray]:
+        """Exact discretisation (F, Q) over ``dt`` [s] with the applied ``coupling_cc`` [N m s] (Van Loan).
+        The last result is reused while dt and c_c stay the same (the usual case at a fixed rate)."""
+        key = (dt, coupling_cc)
+        if key == self._cache_key:
+            return self._cache
+        if self._parts is None:
+            self._parts = self._van_loan_parts()
+        base, per_cc = self._parts
+        m = (base + coupling_cc * per_cc) * dt
+        jp = self.config.inertia_flywheel_polar
+        norm = dt * max(1.0 + coupling_cc / jp, 1.0 + (coupling_cc + self.config.generator_cg) / jp)
+        e = _expm(m, norm)
         f = e[N_STATES:, N_STATES:].T
         qd = f @ e[:N_STATES, N_STATES:]
         qd = 0.5 * (qd + qd.T)
