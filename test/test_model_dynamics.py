@@ -127,6 +127,21 @@ def test_seed_eq3_mass_matrix_is_reproduced_term_by_term():
 
 
 @pytest.mark.parametrize("dof", [3, 4])
+def test_energy_is_half_qdot_mass_matrix_qdot_plus_springs_for_one_state_and_arrays(dof):
+    model = GyroptoModel(DEVICE, HYDRO, dof=dof)
+    states = np.array(list(_random_states(model, np.random.default_rng(7), 5)))
+    k = dof
+    for x in states:
+        qd = x[k:2 * k]
+        expected = 0.5 * qd @ model.mass_matrix(x) @ qd + 0.5 * (HYDRO.stiffness_pitch * x[0] ** 2
+                                                                + HYDRO.stiffness_yaw * x[1] ** 2)
+        assert model.energy(x) == pytest.approx(expected, rel=1e-13)
+    np.testing.assert_allclose(model.energy(states), [model.energy(x) for x in states], rtol=1e-15)
+    r1, r3 = model.radiation_moments(states)
+    np.testing.assert_allclose(r1, [model.radiation_moments(x)[0] for x in states], rtol=1e-15)
+
+
+@pytest.mark.parametrize("dof", [3, 4])
 def test_energy_is_conserved_without_waves_generator_coupling_and_radiation(dof):
     from dataclasses import replace
 

@@ -95,7 +95,7 @@ class GyroptoModel:
                                                     getattr(hydro, "damping_pitch", 0.0))
         self.rad_yaw = Radiation.from_state_space(getattr(hydro, "radiation_yaw", None),
                                                   getattr(hydro, "damping_yaw", 0.0))
-        self.n_mech = 2 * (dof)
+        self.n_mech = 2 * dof
         self.n_states = self.n_mech + self.rad_pitch.n + self.rad_yaw.n
         d = device
         p = np.zeros(N_PARAMS)
@@ -164,11 +164,16 @@ class GyroptoModel:
             M[3, 3] = Jp
         return M
 
-    def radiation_moments(self, x) -> tuple[float, float]:
-        """Radiation moments' magnitudes (C·x + D·rate) for pitch and yaw [N m]; the moment is minus this."""
+    def radiation_moments(self, x):
+        """Radiation (+ extra damping) moments' magnitudes C·x + D·rate for pitch and yaw [N m]; the moment on
+        the float is minus this. One state → two floats; an (n, n_states) array → two arrays."""
         _, qd, xp, xy = self._split(x)
         rp, ry = self.rad_pitch, self.rad_yaw
-        return float(rp.C @ xp + rp.D * qd[0]), float(ry.C @ xy + ry.D * qd[1])
+        r1 = xp @ rp.C + rp.D * qd[..., 0]
+        r3 = xy @ ry.C + ry.D * qd[..., 1]
+        if np.ndim(x) == 1:
+            return float(r1), float(r3)
+        return r1, r3
 
     def coupling_torque(self, x, coupling_cc: float) -> float:
         """M_c = c_c (ϑ̇ − N ψ̇) [N m] (4-DOF; 0 for the 3-DOF model)."""
@@ -248,12 +253,20 @@ class GyroptoModel:
         return np.asarray(coupling_cc) * slip ** 2
 
     def energy(self, x):
-        """Stored mechanical energy [J]: kinetic (with added masses) + hydrostatic/yaw springs.
-        Energy held in radiation states is not included (it is accounted as radiation work)."""
-        x = np.asarray(x, dtype=float)
-        if x.ndim > 1:
-            return np.array([self.energy(xi) for xi in x])
-        q, qd, _, _ = self._split(x)
-        kinetic = 0.5 * qd @ self.mass_matrix(x) @ qd
+        """Stored mechanical energy [J]: ½ q̇ᵀ M(q) q̇ (added masses included) + ½ K1 φ1² + ½ K3 φ3².
+        Energy held in radiation states is not included (it is accounted as radiation work).
+        One state or an (n, n_states) array."""
         p = self.params
-        return float(kinetic + 0.5 * p[P_K1] * q[0] ** 2 + 0.5 * p[P_K3] * q[1] ** 2)
+        q, qd, _, _ = self._split(x)
+        s, c = np.sin(q[..., 2]), np.cos(q[..., 2])
+        d1, d3, dpsi = qd[..., 0], qd[..., 1], qd[..., 2]
+        u = d1 * s + d3 * c
+        J3, Jp, N = p[P_J3], p[P_JP], p[P_N]
+        twice = p[P_INERTIA_PITCH] * d1 ** 2 + p[P_INERTIA_YAW] * d3 ** 2 + J3 * u ** 2 + p[P_J2] * dpsi ** 2
+        if self.dof == 3:
+            twice = twice + 2.0 * Jp * N * u * dpsi
+        else:
+            dth = qd[..., 3]
+            twice = twice + 2.0 * Jp * u * dth + Jp * dth ** 2
+        e = 0.5 * twice + 0.5 * p[P_K1] * q[..., 0] ** 2 + 0.5 * p[P_K3] * q[..., 1] ** 2
+        return float(e) if np.ndim(e) == 0 else e

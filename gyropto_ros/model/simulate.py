@@ -72,8 +72,8 @@ class SimulationResult:
     def radiation_power(self) -> np.ndarray:
         """Power absorbed by the radiation moments (C·x + D·rate)·rate [W] (stored + radiated)."""
         v = self.velocities
-        r = np.array([self.model.radiation_moments(x) for x in self.states])
-        return r[:, 0] * v[:, 0] + r[:, 1] * v[:, 1]
+        r1, r3 = self.model.radiation_moments(self.states)
+        return r1 * v[:, 0] + r3 * v[:, 1]
 
     @property
     def energy(self) -> np.ndarray:
