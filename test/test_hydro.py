@@ -235,3 +235,25 @@ def test_fit_script_reproduces_the_stored_fits(bem):
         old = RadiationStateSpace.from_mapping(stored, dof)
         w = np.geomspace(0.05, 100.0, 500)
         assert np.max(np.abs(new.transfer(w) - old.transfer(w))) <= 1e-6 * np.max(np.abs(k))
+
+
+@pytest.mark.slow
+def test_bem_script_on_a_coarse_mesh_agrees_with_the_stored_table(bem):
+    """Runs scripts/hydro_bem.py's solver (capytaine, a dev-only tool: skipped without it) on a coarse
+    mesh at three frequencies; the stored 0.02 m table agrees within the coarse mesh's discretisation
+    error (measured: ≤ 1.8 % of each column's peak; A∞ 2.7 % surge, 0.8 % heave)."""
+    pytest.importorskip("capytaine")
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("hydro_bem", ROOT / "scripts" / "hydro_bem.py")
+    hydro_bem = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(hydro_bem)
+    omegas = np.array([1.5, math.pi, 6.0])
+    _, _, a, b, x, a_inf = hydro_bem.solve(0.5, 1000.0, 9.81, omegas, 0.04)
+    idx = [_at(bem, w) for w in omegas]
+    for dof, name in (("Surge", "surge"), ("Heave", "heave")):
+        for new, stored in ((a[dof], getattr(bem, f"added_mass_{name}")),
+                            (b[dof], getattr(bem, f"damping_{name}")),
+                            (x[dof], getattr(bem, f"excitation_{name}"))):
+            assert np.max(np.abs(new - stored[idx])) <= 0.04 * np.max(np.abs(stored))
+        assert a_inf[dof] == pytest.approx(getattr(bem, f"added_mass_inf_{name}"), rel=0.04)
