@@ -171,3 +171,39 @@ def test_bag_of_garbage_is_a_one_line_error(tmp_path):
     assert code not in (0, None)
     assert "Traceback" not in log
     assert any("[FATAL]" in line and str(bag) in line for line in log.splitlines()), log
+
+
+def test_handshake_replays_lockstep_into_a_slow_shallow_subscriber_without_loss(ros_context, tmp_path, bag):
+    """A controller-like responder (BEST_EFFORT depth 50, 2 ms per message, one reply per joint_states)
+    gets every joint_states of an as-fast-as-possible replay, in order, when the player waits for the
+    reply to each."""
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+
+    from gyropto_ros.io import contract
+
+    node = Node("responder", namespace=contract.NAMESPACE, context=ros_context)
+    reply = node.create_publisher(Float64, contract.CC_COMMAND, contract.COMMAND)
+    seen = []
+
+    def on_joint_states(msg):
+        time.sleep(0.002)
+        seen.append(msg.position[0])
+        reply.publish(Float64(data=msg.position[0]))
+
+    node.create_subscription(JointState, contract.JOINT_STATES, on_joint_states, contract.MEASUREMENT_SUBSCRIBE)
+    proc = start("bag_play", "--ros-args", "-p", f"bag:={bag}", "-p", "as_fast_as_possible:=true",
+                 "-p", "topics:=[joint_states]", "-p", "handshake_topic:=joint_states",
+                 "-p", "handshake_reply:=coupling/cc_command", log_dir=tmp_path)
+    try:
+        spin_until(node, lambda: proc.poll() is not None, 60.0)
+        spin_until(node, lambda: False, 0.2)
+    finally:
+        if proc.poll() is None:
+            interrupt(proc)
+        node.destroy_node()
+    log = (tmp_path / "bag_play.log").read_text()
+    assert proc.returncode == 0, log
+    assert seen == [float(k) for k in range(N)], log
+    assert "0 handshake timeouts" in log, log

@@ -2,7 +2,7 @@
 
 import pytest
 import yaml
-from bag_helpers import RECORDED, record_contract_bag
+from bag_helpers import RECORDED, record_contract_bag, spin_until
 from ros_harness import interrupt, start
 
 pytestmark = pytest.mark.ros
@@ -107,3 +107,42 @@ def test_recorded_topics_follow_the_topics_parameter(recorded):
 
     info = bags.bag_info(recorded[0])
     assert set(info.topics) == {contract.absolute(t) for t in RECORDED}
+
+
+def test_default_topics_are_the_gyropto_namespace_diagnostics_and_clock(ros_context, tmp_path):
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.node import Node
+    from std_msgs.msg import Float64
+
+    from gyropto_ros.io import bags, contract
+
+    node = Node("default_topics_publisher", context=ros_context)
+    pubs = {
+        "/gyropto/generator/power": node.create_publisher(Float64, "/gyropto/generator/power",
+                                                          contract.MEASUREMENT_PUBLISH),
+        "/gyropto/some/new/topic": node.create_publisher(Float64, "/gyropto/some/new/topic",
+                                                         contract.MEASUREMENT_PUBLISH),
+        "/elsewhere/power": node.create_publisher(Float64, "/elsewhere/power", contract.MEASUREMENT_PUBLISH),
+    }
+    diag = node.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
+    bag = tmp_path / "bag"
+    proc = start("bag_record", "--ros-args", "-p", f"output:={bag}", log_dir=tmp_path)
+    try:
+        wanted = [p for name, p in pubs.items() if name.startswith("/gyropto/")] + [diag]
+        assert spin_until(node, lambda: all(p.get_subscription_count() for p in wanted), 20.0)
+        for k in range(20):
+            for p in pubs.values():
+                p.publish(Float64(data=float(k)))
+            diag.publish(DiagnosticArray())
+            spin_until(node, lambda: False, 0.01)
+        spin_until(node, lambda: False, 0.5)
+        code, _ = interrupt(proc, timeout=10.0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        node.destroy_node()
+    assert code == 0
+    counts = {name: t.count for name, t in bags.bag_info(bag).topics.items()}
+    assert counts.get("/gyropto/generator/power") == 20 and counts.get("/gyropto/some/new/topic") == 20
+    assert counts.get("/diagnostics", 0) >= 20  # ours, plus the recorder's own counts
+    assert "/elsewhere/power" not in counts
