@@ -67,6 +67,14 @@ class Probe:
             self.executor.spin_once(timeout_sec=0.02)
         return condition()
 
+    def drain(self):
+        """Take every message already delivered (spin_once takes one callback at a time)."""
+        quiet = 0
+        while quiet < 5:
+            n = len(self.samples)
+            self.executor.spin_once(timeout_sec=0.0)
+            quiet = quiet + 1 if len(self.samples) == n else 0
+
     def close(self):
         self.executor.remove_node(self.node)
         self.executor.shutdown()
@@ -176,3 +184,31 @@ def test_bad_parameters_stop_the_node_with_exit_code_2_naming_the_parameter(para
     assert code == 2, log
     for word in words:
         assert word in log
+
+
+def test_wall_clock_stream_leads_the_wall_clock_by_the_horizon(ros_context, tmp_path):
+    probe = Probe(ros_context)
+    proc = start("wave_node", "--ros-args", "-p", "preset:=two_harmonic", "-p", "preview_horizon:=1.0",
+                 log_dir=tmp_path)
+    try:
+        assert probe.spin_until(lambda: len(probe.samples) >= 50 and probe.descriptions, proc=proc), _log(tmp_path)
+        leads = []
+        deadline = time.monotonic() + 1.0
+        while time.monotonic() < deadline:
+            probe.executor.spin_once(timeout_sec=0.01)
+            probe.drain()
+            leads.append((max(s for s, _, _ in probe.samples) - time.time_ns()) * 1e-9)
+        leads = np.array(leads)
+        # the 20 ms tick and DDS delivery (a few ms) sit between the node's clock reading and ours
+        assert np.all(leads <= 1.0 + 0.005) and np.all(leads >= 1.0 - 0.02 - 0.1), (leads.min(), leads.max())
+        origin = probe.descriptions[-1]["time_origin"]
+        stamps = np.array([s for s, _, _ in probe.samples], dtype=np.int64)
+        assert np.all(np.diff(stamps) == 20_000_000)
+        sea = load_sea_state("two_harmonic")
+        eta = np.array([z for _, z, _ in probe.samples])
+        sea_time = (stamps - round(origin * 1e9)) * 1e-9
+        assert np.max(np.abs(eta - sea.elevation(sea_time))) <= 1e-12
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        probe.close()
