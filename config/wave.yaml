@@ -11,5 +11,6 @@
     record_method: cubic        # cubic | linear: interpolation of the record (docs/waves.md)
     frame_id: float_reference
     wait_for_subscribers: 1     # the stream starts once this many wave/elevation subscriptions matched
+    wait_for_node: sim_node     # ... one of them by this node ("" = any): a recorder started first must not take the start
     wall_clock_period: 0.02     # s: publishing tick without use_sim_time
     diagnostics_period: 1.0     # s of wall time

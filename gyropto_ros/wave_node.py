@@ -37,6 +37,7 @@ DEFAULTS = {
     "record_method": "cubic",  # cubic | linear
     "frame_id": "float_reference",
     "wait_for_subscribers": 1,  # the stream starts once this many wave/elevation subscriptions matched
+    "wait_for_node": "",  # ... and one of them belongs to the node of this name ("" = any)
     "wall_clock_period": 0.02,  # s: publishing tick without use_sim_time
     "diagnostics_period": 1.0,  # s of wall time
 }
@@ -111,6 +112,7 @@ class WaveNode(Node):
         # The stream starts (up to start + preview_horizon, before any /clock) once its consumer listens:
         # wave/elevation is VOLATILE, so samples sent before a subscription matched would be lost to it.
         self.started = False
+        self.resent = 0
         self.last_clock_ns: int | None = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.start_timer = self.create_timer(0.01, self.start_when_heard, clock=steady)
@@ -132,8 +134,16 @@ class WaveNode(Node):
                 "clock": "sim" if self.sim_time else "wall"}
 
     # callbacks
-    def start_when_heard(self) -> None:
+    def heard(self) -> bool:
+        """Enough subscriptions matched, and one of them is ``wait_for_node``'s (if set)."""
         if self.elevation_pub.get_subscription_count() < self.values["wait_for_subscribers"]:
+            return False
+        name = self.values["wait_for_node"]
+        return not name or any(info.node_name == name for info in self.get_subscriptions_info_by_topic(
+            contract.absolute(contract.WAVE_ELEVATION)))
+
+    def start_when_heard(self) -> None:
+        if not self.heard():
             return
         self.started = True
         self.destroy_timer(self.start_timer)
@@ -143,16 +153,24 @@ class WaveNode(Node):
             self.on_wall_tick()
 
     def on_clock(self, msg: ClockMsg) -> None:
-        self.last_clock_ns = msg.clock.sec * NS + msg.clock.nanosec
-        if self.started:
-            self.publish_up_to(self.last_clock_ns)
+        now_ns = msg.clock.sec * NS + msg.clock.nanosec
+        repeated = now_ns == self.last_clock_ns
+        self.last_clock_ns = now_ns
+        if not self.started:
+            return
+        if repeated:  # the simulator re-sends /clock only while it waits for its first sample: it missed them
+            self.publish(self.stream.window(now_ns))
+            self.resent += 1
+        self.publish_up_to(now_ns)
 
     def on_wall_tick(self) -> None:
         if self.started:
             self.publish_up_to(self.get_clock().now().nanoseconds)
 
     def publish_up_to(self, now_ns: int) -> None:
-        batch = self.stream.update(now_ns)
+        self.publish(self.stream.update(now_ns))
+
+    def publish(self, batch) -> None:
         frame = self.values["frame_id"]
         for stamp_ns, eta in zip(batch.stamps.tolist(), batch.elevation.tolist(), strict=True):
             msg = PointStamped()
@@ -175,11 +193,12 @@ class WaveNode(Node):
             "clock": "none" if now is None else f"{now * 1e-9:.9f}",
             "lead": "none" if last is None or now is None else f"{(last - now) * 1e-9:.6f}",
             "ended": self.stream.ended,
-            "subscribers": self.elevation_pub.get_subscription_count(),
+            "subscribers": self.elevation_pub.get_subscription_count(), "windows_resent": self.resent,
         }
         message = self.last_event if self.started else (
             f"waiting for {self.values['wait_for_subscribers']} subscriber(s) of "
-            f"{contract.absolute(contract.WAVE_ELEVATION)}")
+            f"{contract.absolute(contract.WAVE_ELEVATION)}"
+            + (f" including {self.values['wait_for_node']}" if self.values["wait_for_node"] else ""))
         stamp = Time(nanoseconds=now or 0).to_msg()
         self.diagnostics_pub.publish(diagnostic_array(stamp, [
             status("gyropto/wave_node", self.level, message, values)]))

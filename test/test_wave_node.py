@@ -127,14 +127,51 @@ def test_sim_time_stream_is_the_pure_sea_at_the_stamps_and_leads_clock_by_the_ho
         n_before = len(probe.samples)
         probe.publish_clock(200_000_000)
         assert probe.spin_until(lambda: len(probe.samples) >= n_before + expected_count(0.2) - 10, timeout=5.0)
-        restarted = stamps_after = [s for s, _, _ in probe.samples[n_before:]]
-        assert restarted[0] == 200_000_000 and stamps_after[-1] == 2_200_000_000
+        restarted = [s for s, _, _ in probe.samples[n_before:]]
+        assert restarted == list(range(200_000_000, 2_200_000_001, 20_000_000))
         assert probe.spin_until(lambda: any("jumped back" in m for m in probe.diagnostics), timeout=5.0)
+
+        # the same /clock again (the simulator waiting for its first sample): the window is re-sent
+        n_before = len(probe.samples)
+        probe.publish_clock(200_000_000)
+        assert probe.spin_until(lambda: len(probe.samples) >= n_before + expected_count(0.2) - 10, timeout=5.0)
+        resent = [s for s, _, _ in probe.samples[n_before:]]
+        assert resent == list(range(200_000_000, 2_200_000_001, 20_000_000))
+        assert probe.spin_until(lambda: any("re-sent" in m for m in probe.diagnostics), timeout=5.0)
         code, _ = interrupt(proc)
         assert code == 0, _log(tmp_path)
     finally:
         if proc.poll() is None:
             proc.kill()
+        probe.close()
+
+
+def test_stream_waits_for_the_named_consumer_not_for_the_first_subscriber(ros_context, tmp_path):
+    from geometry_msgs.msg import PointStamped
+    from rclpy.node import Node
+
+    probe = Probe(ros_context)  # node "wave_probe": a recorder that comes first
+    proc = start("wave_node", "--ros-args", "-p", "use_sim_time:=true", "-p", "wait_for_node:=late_sim",
+                 "-p", f"preview_horizon:={HORIZON}", log_dir=tmp_path)
+    late = None
+    try:
+        assert probe.spin_until(lambda: any("including late_sim" in m for m in probe.diagnostics), timeout=20.0,
+                                proc=proc), _log(tmp_path)
+        assert probe.samples == []
+        late = Node("late_sim", context=ros_context)
+        got = []
+        late.create_subscription(PointStamped, contract.absolute(contract.WAVE_ELEVATION), got.append,
+                                 contract.WAVE_STREAM)
+        probe.executor.add_node(late)
+        assert probe.spin_until(lambda: len(got) >= expected_count(0.0) and len(probe.samples) >= len(got),
+                                timeout=10.0), _log(tmp_path)
+        assert got[0].header.stamp.sec == 0 and got[0].header.stamp.nanosec == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        if late is not None:
+            probe.executor.remove_node(late)
+            late.destroy_node()
         probe.close()
 
 

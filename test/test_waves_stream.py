@@ -97,3 +97,18 @@ def test_a_first_update_long_after_start_time_does_not_back_fill():
     batch = stream.update(600 * NS)  # e.g. the first subscriber came 10 min after start-up
     assert batch.stamps[0] == 600 * NS - NS // 2 and batch.stamps[-1] == 602 * NS
     assert batch.event is None
+
+
+def test_window_re_sends_what_was_published_from_now_minus_history():
+    sea = regular(2.0, 0.1)
+    stream = SampleStream(sea, 50.0, 2.0, history=0.5)
+    assert stream.window(0).stamps.size == 0  # nothing published yet
+    first = stream.update(0)
+    again = stream.window(0)
+    np.testing.assert_array_equal(again.stamps, first.stamps)
+    np.testing.assert_array_equal(again.elevation, first.elevation)
+    assert "re-sent" in again.event
+    stream.update(NS)
+    later = stream.window(NS)
+    assert later.stamps[0] == NS // 2 and later.stamps[-1] == 3 * NS
+    assert stream.update(NS).stamps.size == 0  # the window does not move the stream

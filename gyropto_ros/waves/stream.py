@@ -14,6 +14,10 @@ Rules of ``update(now)``:
 - time leaping forward by more than ``max(1 s, preview_horizon)`` in one update does not back-fill the
   past: the stream resumes at ``now − history``, reported as an event;
 - a finite source (measured record) ends at its last time; that is reported once.
+
+``window(now)`` gives the samples already published from ``now − history`` on, again: the node re-sends
+them when the same /clock arrives twice (the simulator does that only while waiting for its first sample,
+i.e. when it missed the stream's start).
 """
 
 from __future__ import annotations
@@ -142,6 +146,18 @@ class SampleStream:
             if stamps.size else np.zeros(0)
         self.published += int(stamps.size)
         return Batch(stamps, eta, event)
+
+    def window(self, now_ns: int) -> Batch:
+        """The samples already published from ``now − history`` on, again (for a consumer that missed them:
+        the simulator re-sends the same /clock while it waits for its first sample)."""
+        if self.next_index is None or self.published == 0:
+            return Batch(np.zeros(0, dtype=np.int64), np.zeros(0))
+        first = self.first_index_at_or_after(max(int(now_ns) - self.history_ns, self._begin_ns))
+        if first >= self.next_index:
+            return Batch(np.zeros(0, dtype=np.int64), np.zeros(0))
+        stamps = self.stamp(np.arange(first, self.next_index))
+        eta = np.asarray(self.source.elevation(self.sea_time(stamps)), dtype=float).reshape(-1)
+        return Batch(stamps, eta, f"window [{stamps[0] * 1e-9:.9g}, {stamps[-1] * 1e-9:.9g}] s re-sent")
 
     @property
     def last_stamp_ns(self) -> int | None:
