@@ -50,6 +50,8 @@ setup() {
   # shellcheck disable=SC1091
   source install/setup.bash
   set -u
+  # the package's executables (as `ros2 run gyropto_ros <exe>` finds them) on PATH for this shell
+  export PATH="$root/install/gyropto_ros/lib/gyropto_ros:$PATH"
 }
 
 cmd="${1:-help}"
