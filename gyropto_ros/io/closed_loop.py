@@ -1,0 +1,173 @@
+"""The closed loop as processes: bag_record, controller_node, wave_node and sim_node started as
+``ros2 run`` would start them (through the ament index) with the parameters of ``config/``, in lockstep
+sim time, watched through ``/clock`` from a small observer node.
+
+``gyropto demo`` runs it; the closed-loop tests drive it (kill and restart a node mid-run, inject bad
+input) and read the recorded bag. On a full ROS install ``launch/gyropto.launch.py`` starts the same
+nodes.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+from pathlib import Path
+from typing import Mapping
+
+from gyropto_ros.config import config_path
+from gyropto_ros.io import contract
+from gyropto_ros.io.processes import interrupt, ros_arguments, start, wait_for_node
+
+PARAMETER_FILES = {"controller_node": "controller.yaml", "wave_node": "wave.yaml", "sim_node": "sim.yaml"}
+# start order: the recorder first (it takes every topic from the start), the sim last (it owns the clock)
+ORDER = ("bag_record", "controller_node", "wave_node", "sim_node")
+
+
+class ClosedLoopError(RuntimeError):
+    """A node did not start, exited early, or the run overran its wall-clock limit."""
+
+
+class ClosedLoop:
+    """One closed-loop run in ``out`` (``out/bag``, ``out/logs/<node>.log``).
+
+    ``overrides`` maps a node name to extra ``-p`` parameters; ``nodes`` picks which nodes start with
+    :meth:`start` (the others can be started later with :meth:`start_node`).
+    """
+
+    def __init__(self, out: Path, preset: str, seed: int = -1, duration: float = 300.0, dof: int = 4,
+                 record: bool = True, overrides: Mapping[str, Mapping[str, object]] | None = None,
+                 nodes: tuple[str, ...] = ORDER):
+        import rclpy
+        from rclpy.node import Node
+        from rosgraph_msgs.msg import Clock
+
+        self.out = Path(out)
+        self.bag = self.out / "bag"
+        self.logs = self.out / "logs"
+        if record and self.bag.exists():
+            raise ClosedLoopError(f"{self.bag} exists already: choose another output folder")
+        self.duration = duration
+        self.nodes = tuple(n for n in nodes if record or n != "bag_record")
+        sim_time = {"use_sim_time": True}
+        self.params: dict[str, dict[str, object]] = {
+            "bag_record": {"output": str(self.bag)},
+            "controller_node": dict(sim_time),
+            "wave_node": {**sim_time, "preset": preset, "seed": seed},
+            "sim_node": {"mode": "lockstep", "duration": duration, "dof": dof},
+        }
+        for name, extra in (overrides or {}).items():
+            self.params.setdefault(name, {}).update(extra)
+        self.procs: dict[str, subprocess.Popen] = {}
+        self.exit_codes: dict[str, list[tuple[int | None, float]]] = {}
+        self.sim_time = 0.0
+        self._context = rclpy.Context()
+        rclpy.init(context=self._context)
+        self._observer = Node("gyropto_closed_loop", context=self._context)
+        self._observer.create_subscription(Clock, contract.CLOCK, self._on_clock, contract.CLOCK_QOS)
+        from rclpy.executors import SingleThreadedExecutor
+
+        self._executor = SingleThreadedExecutor(context=self._context)
+        self._executor.add_node(self._observer)
+
+    def _on_clock(self, msg) -> None:
+        self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
+
+    # ---- processes -----------------------------------------------------------------------------------
+    def start(self) -> ClosedLoop:
+        for name in self.nodes:
+            self.start_node(name)
+        return self
+
+    def start_node(self, name: str, wait: bool = True) -> subprocess.Popen:
+        files = [config_path(PARAMETER_FILES[name])] if name in PARAMETER_FILES else []
+        proc = start(name, *ros_arguments(self.params.get(name), files), log_path=self.logs / f"{name}.log")
+        self.procs[name] = proc
+        if wait:
+            # wait_for_node spins the observer itself
+            self._executor.remove_node(self._observer)
+            try:
+                ok = wait_for_node(self._observer, name, proc=proc)
+            finally:
+                self._executor.add_node(self._observer)
+            if not ok:
+                raise ClosedLoopError(f"{name} did not start: see {self.log(name)}")
+        return proc
+
+    def kill_node(self, name: str) -> None:
+        """SIGKILL (a crash, a pulled cable): no clean shutdown."""
+        proc = self.procs.pop(name)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+
+    def stop_node(self, name: str, timeout: float = 5.0) -> tuple[int | None, float]:
+        """SIGINT and wait; returns (exit code or None if it hung, seconds)."""
+        result = interrupt(self.procs.pop(name), timeout=timeout)
+        self.exit_codes.setdefault(name, []).append(result)
+        return result
+
+    def log(self, name: str) -> Path:
+        return self.logs / f"{name}.log"
+
+    # ---- running ---------------------------------------------------------------------------------------
+    def spin(self, seconds: float = 0.1) -> None:
+        self._executor.spin_once(timeout_sec=seconds)
+
+    def check_alive(self, allow_exit: tuple[str, ...] = ("sim_node",)) -> None:
+        for name, proc in self.procs.items():
+            if proc.poll() is not None and name not in allow_exit:
+                raise ClosedLoopError(f"{name} exited with code {proc.returncode}: see {self.log(name)}")
+
+    def wait_sim_time(self, t: float, wall_timeout: float, progress=None) -> bool:
+        """Spin until the sim's /clock reaches ``t`` [s] (True), or the sim exits / the timeout passes."""
+        deadline = time.monotonic() + wall_timeout
+        while self.sim_time < t:
+            if time.monotonic() > deadline or self.procs["sim_node"].poll() is not None:
+                return False
+            self.check_alive()
+            self.spin(0.1)
+            if progress is not None:
+                progress(self.sim_time)
+        return True
+
+    def wait_sim_exit(self, wall_timeout: float, progress=None) -> int:
+        """Spin until sim_node exits after its duration; its exit code. Raises on overrun or a crash."""
+        deadline = time.monotonic() + wall_timeout
+        sim = self.procs["sim_node"]
+        while sim.poll() is None:
+            if time.monotonic() > deadline:
+                raise ClosedLoopError(f"wall-clock limit of {wall_timeout:g} s reached at sim time "
+                                      f"{self.sim_time:.1f} s")
+            self.check_alive()
+            self.spin(0.1)
+            if progress is not None:
+                progress(self.sim_time)
+        code = sim.returncode
+        self.exit_codes.setdefault("sim_node", []).append((code, 0.0))
+        del self.procs["sim_node"]
+        return code
+
+    def stop(self, timeout: float = 5.0) -> dict[str, tuple[int | None, float]]:
+        """SIGINT to every node still running (the recorder last, so it takes the final messages); each
+        one's (exit code, seconds)."""
+        results = {}
+        for name in ("controller_node", "wave_node", "sim_node", "bag_record"):
+            if name in self.procs:
+                results[name] = self.stop_node(name, timeout)
+        return results
+
+    def close(self) -> None:
+        for name in list(self.procs):
+            self.stop_node(name)
+        self._executor.shutdown()
+        self._observer.destroy_node()
+        if self._context.ok():
+            import rclpy
+
+            rclpy.shutdown(context=self._context)
+
+    def __enter__(self) -> ClosedLoop:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
