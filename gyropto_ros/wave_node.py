@@ -15,6 +15,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
@@ -114,6 +115,7 @@ class WaveNode(Node):
         self.started = False
         self.resent = 0
         self.last_clock_ns: int | None = None
+        self.served_clock_ns: int | None = None
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.start_timer = self.create_timer(0.01, self.start_when_heard, clock=steady)
 
@@ -135,18 +137,24 @@ class WaveNode(Node):
 
     # callbacks
     def heard(self) -> bool:
-        """Enough subscriptions matched, and one of them is ``wait_for_node``'s (if set)."""
-        if self.elevation_pub.get_subscription_count() < self.values["wait_for_subscribers"]:
+        """Enough subscriptions matched; if ``wait_for_node`` is set, that node's subscription is in the graph
+        and every compatible subscription the graph shows has matched (the graph can run ahead of matching)."""
+        matched = self.elevation_pub.get_subscription_count()
+        if matched < self.values["wait_for_subscribers"]:
             return False
         name = self.values["wait_for_node"]
-        return not name or any(info.node_name == name for info in self.get_subscriptions_info_by_topic(
-            contract.absolute(contract.WAVE_ELEVATION)))
+        if not name:
+            return True
+        readers = self.get_subscriptions_info_by_topic(contract.absolute(contract.WAVE_ELEVATION))
+        compatible = [r for r in readers if r.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL]
+        return any(r.node_name == name for r in readers) and matched >= len(compatible)
 
     def start_when_heard(self) -> None:
         if not self.heard():
             return
         self.started = True
         self.destroy_timer(self.start_timer)
+        self.get_logger().info(f"stream starts: {self.elevation_pub.get_subscription_count()} subscriber(s)")
         if self.sim_time:
             self.publish_up_to(self.stream.start_ns if self.last_clock_ns is None else self.last_clock_ns)
         else:
@@ -154,10 +162,11 @@ class WaveNode(Node):
 
     def on_clock(self, msg: ClockMsg) -> None:
         now_ns = msg.clock.sec * NS + msg.clock.nanosec
-        repeated = now_ns == self.last_clock_ns
+        repeated = now_ns == self.served_clock_ns  # the same /clock message value twice in a row, both served
         self.last_clock_ns = now_ns
         if not self.started:
             return
+        self.served_clock_ns = now_ns
         if repeated:  # the simulator re-sends /clock only while it waits for its first sample: it missed them
             self.publish(self.stream.window(now_ns))
             self.resent += 1
