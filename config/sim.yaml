@@ -23,6 +23,8 @@
     max_abs_elevation: 5.0        # [m] |η| above this is absurd: rejected and counted
     max_wave_lead: 60.0           # [s] stamps further ahead of the sim clock are rejected (wall-clock stamps)
     diagnostics_period: 1.0       # [s wall] /diagnostics publication period
+    real_time_priority: 0         # real_time mode: SCHED_FIFO priority 1..99 of the process (needs the
+                                  # privilege; refused = a warning); 0 = leave the scheduling alone
     # Sensor model of joint_states, per joint: float_pitch, float_yaw, ring, spin_axis, flywheel.
     encoder_counts: [4096, 4096, 4096, 4096, 4096]   # counts per revolution  PLACEHOLDER (0 = ideal)
     position_noise: [0.0, 0.0, 0.0, 0.0, 0.0]        # [rad] σ before quantisation  PLACEHOLDER

@@ -4,11 +4,13 @@ A thin shell over ``gyropto_ros.model.sim_core.SimCore`` (docs/simulator.md): pa
 ``config/sim.yaml`` and the device file) → ``SimConfig`` → ``build_core`` → subscriptions that hand η samples
 and ``c_c`` commands to the core → a loop owned by the main thread that integrates one control period at a
 time and publishes ``joint_states`` (measured), ``sim/truth``, ``generator/power``, ``coupling/cc_applied``
-and ``/clock``; ``/diagnostics`` from a timer. No callback ever waits for another message.
+and ``/clock``; ``/diagnostics`` every ``diagnostics_period`` from the same loop. No callback ever waits
+for another message.
 """
 
 from __future__ import annotations
 
+import os
 import time
 
 from builtin_interfaces.msg import Time
@@ -37,7 +39,8 @@ def _stamp(t: float) -> Time:
 
 class SimNode(Node):
     def __init__(self):
-        super().__init__("sim_node", namespace=contract.NAMESPACE)
+        # no parameter services: six fewer waitables for every spin_once of the loop (parameters are read once)
+        super().__init__("sim_node", namespace=contract.NAMESPACE, start_parameter_services=False)
         # parameters → the pure core
         device_file = declare(self, {"device_file": parameter_defaults()["device_file"]})["device_file"]
         values = declare(self, {k: v for k, v in parameter_defaults(device_file).items() if k != "device_file"})
@@ -56,7 +59,7 @@ class SimNode(Node):
         # subscriptions: callbacks only hand the value to the core
         self.create_subscription(PointStamped, contract.WAVE_ELEVATION, self._on_wave, contract.WAVE_STREAM)
         self.create_subscription(Float64, contract.CC_COMMAND, self._on_command, contract.COMMAND)
-        self.create_timer(self.config.diagnostics_period, self.publish_diagnostics)
+        self._next_diagnostics = time.monotonic()  # published from the loop (no timer to wait on)
 
         self._spinner = SingleThreadedExecutor(context=self.context)
         self._spinner.add_node(self)
@@ -91,16 +94,20 @@ class SimNode(Node):
         m.header.stamp = tr.header.stamp = stamp
         m.position, m.velocity, m.effort = s.measured_positions.tolist(), s.measured_velocities.tolist(), effort
         tr.position, tr.velocity, tr.effort = s.positions.tolist(), s.velocities.tolist(), effort
+        self._pub_joint_states.publish(m)  # first: the others go out while the controller computes its reply
         self._pub_clock.publish(Clock(clock=stamp))
         self._pub_truth.publish(tr)
         self._pub_power.publish(Float64(data=s.generator_power))
         self._pub_cc_applied.publish(Float64(data=s.coupling_cc))
-        self._pub_joint_states.publish(m)  # last: the controller's reply can only come after all the others
 
     # ---- waiting -----------------------------------------------------------------------------------------
     def _spin(self, timeout: float) -> None:
         if not self.context.ok():
             raise ExternalShutdownException()
+        now = time.monotonic()
+        if now >= self._next_diagnostics:
+            self._next_diagnostics = now + self.config.diagnostics_period
+            self.publish_diagnostics()
         self._spinner.spin_once(timeout_sec=timeout)
 
     def _spin_until(self, done, timeout: float) -> bool:
@@ -156,8 +163,18 @@ class SimNode(Node):
                 self._spin(0.0)
             core.step()
 
+    def _raise_priority(self) -> None:
+        priority = self.config.real_time_priority
+        if priority:
+            try:
+                os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+            except (OSError, AttributeError) as exc:
+                self.get_logger().warning(f"real_time_priority = {priority}: SCHED_FIFO refused ({exc}); "
+                                          "running at normal priority")
+
     def _run_real_time(self) -> None:
         core = self.core
+        self._raise_priority()
         start = time.monotonic()
         self.publish_sample()
         while not core.finished:

@@ -12,7 +12,7 @@ from gyropto_ros.model.sim_core import ERROR, OK, WARN, CouplingLimiter, SimConf
 PARAMS = dict(mode="lockstep", control_rate=200.0, physics_step=1e-3, dof=4, duration=0.0,
               device_file="gyropto.yaml", coupling_cc_min=0.0, coupling_cc_max=0.5, coupling_cc_initial=0.052,
               command_timeout=1.0, command_timeouts_before_free_run=3, wave_timeout=2.0, wave_sample_rate=50.0,
-              max_abs_elevation=5.0, max_wave_lead=60.0, diagnostics_period=1.0, initial_ring=3.5,
+              max_abs_elevation=5.0, max_wave_lead=60.0, diagnostics_period=1.0, real_time_priority=0, initial_ring=3.5,
               initial_ring_speed=-math.pi,
               encoder_counts=[4096] * 5, position_noise=[0.0] * 5, velocity_noise=[0.01] * 5, sensor_seed=0)
 
@@ -262,6 +262,7 @@ def test_parameters_build_a_config():
     ("velocity_noise", [-1.0] * 5, r"velocity_noise = -1.0 in sim_node parameters: must be >= 0"),
     ("wave_sample_rate", float("nan"), r"wave_sample_rate = nan in sim_node parameters: must be finite"),
     ("command_timeouts_before_free_run", 0, r"command_timeouts_before_free_run = 0 .*must be >= 1"),
+    ("real_time_priority", 120, r"real_time_priority = 120 in sim_node parameters: must be <= 99"),
 ])
 def test_malformed_parameters_are_config_errors_naming_parameter_value_and_range(key, value, message):
     with pytest.raises(ConfigError, match=message):

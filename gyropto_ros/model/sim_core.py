@@ -65,6 +65,7 @@ class SimConfig:
     max_abs_elevation: float = 5.0  # m
     max_wave_lead: float = 60.0  # s: samples further ahead of the sim clock are rejected
     diagnostics_period: float = 1.0  # s wall
+    real_time_priority: int = 0  # real_time mode: SCHED_FIFO priority 1–99 of the process, 0 = unchanged
     initial_ring: float = 0.0  # ψ(0) [rad]
     initial_ring_speed: float = 0.0  # ψ̇(0) [rad/s]; the flywheel starts at N ψ̇(0)
     sensor: SensorConfig = field(default_factory=lambda: SensorConfig.ideal(JOINTS))
@@ -92,6 +93,7 @@ class SimConfig:
         number({"max_abs_elevation": self.max_abs_elevation}, "max_abs_elevation", src, gt=0)
         number({"max_wave_lead": self.max_wave_lead}, "max_wave_lead", src, gt=0)
         number({"diagnostics_period": self.diagnostics_period}, "diagnostics_period", src, gt=0)
+        number({"real_time_priority": self.real_time_priority}, "real_time_priority", src, ge=0, le=99, integer=True)
         number({"initial_ring": self.initial_ring}, "initial_ring", src)
         number({"initial_ring_speed": self.initial_ring_speed}, "initial_ring_speed", src)
         if len(self.sensor.encoder_counts) != JOINTS:
@@ -148,6 +150,7 @@ class SimConfig:
             max_abs_elevation=num("max_abs_elevation", gt=0),
             max_wave_lead=num("max_wave_lead", gt=0),
             diagnostics_period=num("diagnostics_period", gt=0),
+            real_time_priority=int(num("real_time_priority", ge=0, le=99, integer=True)),
             initial_ring=num("initial_ring"),
             initial_ring_speed=num("initial_ring_speed"),
             sensor=sensor,
