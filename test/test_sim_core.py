@@ -31,10 +31,11 @@ def test_non_finite_absurd_off_grid_and_late_samples_are_rejected_and_counted():
     assert w.add(0.02, 7.0) == "absurd"
     assert w.add(0.0301, 0.1) == "off-grid"
     assert w.add(0.02, 0.2) is None
-    assert w.add(0.02, 0.2) == "late"  # duplicate
+    assert w.add(0.02, 0.2) == "duplicate"  # re-sent: not a rejection
+    assert w.add(0.02, 0.3) == "late"  # the same stamp with another value
     assert w.add(0.0, 0.2) == "late"
     assert (w.rejected_non_finite, w.rejected_absurd, w.rejected_off_grid, w.rejected_late) == (3, 1, 1, 2)
-    assert w.rejected == 7 and w.accepted == 2 and w.received == 9
+    assert w.rejected == 7 and w.accepted == 2 and w.duplicates == 1 and w.received == 10
     assert w.last_stamp == pytest.approx(0.02)
 
 

@@ -14,8 +14,10 @@ Conventions:
   the last sample read the last good η ("held", flagged). Between grid points the moments follow the
   cubic Hermite rule of ``TabulatedExcitation`` (central-difference slopes), as a batch table does.
 - Bad input is counted, never silent: non-finite or absurd η (``|η| > max_abs_elevation``), samples off
-  the grid, late or duplicated samples; non-finite ``c_c`` commands (the last good one is held);
-  commands outside ``[coupling_cc_min, coupling_cc_max]`` are clamped and counted.
+  the grid, late samples (a stamp already passed with another value; the same value again is a harmless
+  duplicate, counted apart), stamps more than ``max_wave_lead`` ahead of the clock; non-finite ``c_c``
+  commands (the last good one is held); commands outside ``[coupling_cc_min, coupling_cc_max]`` are
+  clamped and counted.
 - Lockstep waits (the node measures wall time and calls ``note_*``): the waves must cover
   ``[t, t + T + preview]`` before a period is integrated; a command must answer each published sample.
   Policies: docs/simulator.md.
@@ -214,6 +216,7 @@ class WaveStream:
         self.rejected_off_grid = 0
         self.rejected_late = 0
         self.rejected_ahead = 0
+        self.duplicates = 0  # samples received again with the same value (not rejections)
         self.gap_samples = 0  # grid points missing inside the stream, filled with the previous η
 
     # -- input -----------------------------------------------------------------------------------------
@@ -250,6 +253,9 @@ class WaveStream:
             return "off-grid"
         last = self.last_index
         if last is not None and k <= last:
+            if k >= self._offset and self._eta[k - self._offset] == eta:
+                self.duplicates += 1  # a re-sent sample (wave_node's missed-start resend): harmless
+                return "duplicate"
             self.rejected_late += 1
             return "late"
         if last is None:
@@ -580,6 +586,7 @@ class SimCore:
             "wave_rejected_off_grid": w.rejected_off_grid,
             "wave_rejected_late": w.rejected_late,
             "wave_rejected_ahead": w.rejected_ahead,
+            "wave_duplicates": w.duplicates,
             "wave_first_stamp": "none" if w.first_index is None else f"{w.first_index * w.dt:.3f}",
             "wave_gap_samples": w.gap_samples,
             "wave_last_stamp": "none" if w.last_stamp is None else f"{w.last_stamp:.3f}",
