@@ -17,8 +17,16 @@ from sim_ros import Recorder, Responder, Spinner, WaveFeeder
 pytestmark = pytest.mark.ros
 
 def sea(t: float) -> float:
-    """The two-harmonic sea of the calibration [m] (a closed form the batch run can sample too)."""
-    return 0.10 * math.cos(math.pi * t) + 0.08 * math.cos(0.8 * math.pi * t + 0.7)
+    """η [m] of the preset ``two_harmonic`` (config/sea_states.yaml), what wave_node would publish."""
+    from gyropto_ros.waves import load_sea_state
+
+    global _SEA
+    if _SEA is None:
+        _SEA = load_sea_state("two_harmonic")
+    return float(_SEA.elevation(t))
+
+
+_SEA = None
 
 
 class Run:
