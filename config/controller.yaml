@@ -15,7 +15,10 @@
     coupling_cc_nominal: 0.052       # centre of the semi-active law
     coupling_cc_rate_max: 0.05       # [N m s / s] PLACEHOLDER slew limit of the coupling driver
     # --- semi-active law (docs/control.md) ---
+    law_reference_speed: 70.8        # [rad/s] spin-axis speed N·ω of the design sea (seed: 22.54 × π)
+    law_speed_exponent: 0.0          # nominal scales as (synchronous speed / reference) ** exponent
     law_deficit_gain: 1.0            # c_c change per unit relative speed deficit, in units of nominal
+    law_deviation_gain: 0.0          # c_c change per unit |speed deficit|, in units of nominal
     law_slip_gain: 0.0               # c_c change per unit slip-ratio excess, in units of nominal
     law_fast_time: 0.5               # [s] low-pass of |θ̇| (removes the 2ω ripple)
     law_slow_time: 20.0              # [s] synchronous reference speed

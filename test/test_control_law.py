@@ -83,3 +83,24 @@ def test_rate_limit_caps_the_step_and_clamps_to_the_range():
     assert law.limit(0.05, 0.06, -1.0) == 0.05
     assert law.limit(10.0, 10.0, 1.0) == CONFIG.coupling_cc_max
     assert not math.isnan(law.limit(0.05, 0.05, 0.0))
+
+
+def test_synchronous_speed_scales_the_nominal_by_the_speed_exponent():
+    """(reference / law_reference_speed) ** exponent: a device synchronised 10 % faster gets 1.1³ × nominal."""
+    cfg = CONFIG.replace(law_speed_exponent=3.0, law_deficit_gain=0.0, law_deviation_gain=0.0,
+                         law_slip_gain=0.0, law_deadband=0.0)
+    base, _ = settle(CouplingLaw(cfg), spin=-cfg.law_reference_speed, fly=-cfg.law_reference_speed + 1.0)
+    fast, _ = settle(CouplingLaw(cfg), spin=-1.1 * cfg.law_reference_speed, fly=-1.1 * cfg.law_reference_speed + 1)
+    assert base == pytest.approx(cfg.coupling_cc_nominal, rel=1e-9)
+    assert fast == pytest.approx(cfg.coupling_cc_nominal * 1.1**3, rel=1e-9)
+
+
+def test_absolute_deviation_gain_softens_for_deficits_of_either_sign():
+    cfg = CONFIG.replace(law_deficit_gain=0.0, law_deviation_gain=-5.0, law_deadband=0.0)
+    law = CouplingLaw(cfg)
+    _, t = settle(law)
+    behind, t = settle(law, spin=-66.5, fly=-65.5, seconds=2.0, t0=t)
+    law2 = CouplingLaw(cfg)
+    _, t2 = settle(law2)
+    ahead, _ = settle(law2, spin=-73.5, fly=-72.5, seconds=2.0, t0=t2)
+    assert behind < cfg.coupling_cc_nominal and ahead < cfg.coupling_cc_nominal

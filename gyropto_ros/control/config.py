@@ -45,7 +45,10 @@ class ControllerConfig:
     coupling_cc_nominal: float
     coupling_cc_rate_max: float  # [N m s / s]
     # semi-active law (docs/control.md)
+    law_reference_speed: float  # [rad/s] spin-axis speed at which the nominal applies (N·ω of the design sea)
+    law_speed_exponent: float  # nominal scales as (reference speed / law_reference_speed) ** exponent
     law_deficit_gain: float  # c_c change per unit relative ring-speed deficit, in units of nominal
+    law_deviation_gain: float  # c_c change per unit |relative speed deficit|, in units of nominal
     law_slip_gain: float  # c_c change per unit slip ratio excess, in units of nominal
     law_fast_time: float  # [s] low-pass of the spin-axis speed (removes the 2ω ripple)
     law_slow_time: float  # [s] low-pass giving the synchronous reference speed
@@ -74,7 +77,8 @@ class ControllerConfig:
         for f in fields(self):
             v = getattr(self, f.name)
             number({f.name: v}, f.name, src)  # finite number
-        pos = ("coupling_cc_rate_max", "law_fast_time", "law_slow_time", "law_min_speed", "law_slip_std_max",
+        pos = ("coupling_cc_rate_max", "law_fast_time", "law_slow_time", "law_min_speed", "law_reference_speed",
+               "law_slip_std_max",
                "watchdog_timeout", "time_jump_forward", "counts_per_rev", "inertia_flywheel_polar",
                "spin_axis_jerk_density", "flywheel_accel_density", "initial_speed_std", "initial_accel_std")
         for key in pos:

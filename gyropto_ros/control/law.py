@@ -10,7 +10,7 @@ give the relative *speed deficit* ``e = (reference − fast) / reference`` (> 0:
 its synchronous speed, the first sign of losing sync). The *slip excess* ``r = |slip|/|ϑ̇| − c_g/(c_c+c_g)``
 is the slip ratio beyond the steady-state one (PHYSICS §3). The raw target is
 
-    target = coupling_cc_nominal · (1 + law_deficit_gain · e + law_slip_gain · r)
+    target = coupling_cc_nominal · (1 + law_deficit_gain · e + law_deviation_gain · |e| + law_slip_gain · r)
 
 clamped to [coupling_cc_min, coupling_cc_max]. A play (backlash) operator of half-width ``law_deadband``
 holds the target against small wiggles (no chattering), and the command follows the held target at
@@ -73,8 +73,11 @@ class CouplingLaw:
         cc_now = s.held
         steady = c.generator_cg / (cc_now + c.generator_cg) if cc_now + c.generator_cg > 0 else 0.0
         excess = abs(estimate.slip) / abs(estimate.flywheel_speed) - steady
-        raw = c.coupling_cc_nominal * (1.0 + c.law_deficit_gain * deficit + c.law_slip_gain * excess)
-        s.terms = {"trusted": True, "deficit": deficit, "slip_excess": excess, "raw_target": raw}
+        scale = (s.reference / c.law_reference_speed) ** c.law_speed_exponent
+        raw = c.coupling_cc_nominal * scale * (1.0 + c.law_deficit_gain * deficit + c.law_deviation_gain * abs(deficit)
+                                       + c.law_slip_gain * excess)
+        s.terms = {"trusted": True, "deficit": deficit, "slip_excess": excess, "speed_scale": scale,
+                   "raw_target": raw}
         return self._play(raw)
 
     def _play(self, raw: float) -> float:

@@ -1,0 +1,96 @@
+#!/usr/bin/env python3
+"""Compute time of the pure controller per measurement (``Controller.on_measurement``), one core.
+
+The stream is the 4-DOF model in the seed's two-harmonic sea at 200 Hz (``--duration`` s), its encoder
+angles through the simulator's sensor model (4096 counts/rev + 1e-4 rad noise), and the controller in the
+loop (its command is the next sample's ``cc_applied``, so the law's ramps make the estimator's
+discretisation cache miss as it does live). Each call is timed with ``perf_counter_ns``; reported: p50,
+p99, max [µs], and the p99 of the calls whose c_c changed (cache misses). Goal: p99 ≤ 200 µs.
+
+Prints one JSON line, then a table. ``--duration 2`` is a quick smoke run.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")  # one core
+
+import argparse  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the checkout's gyropto_ros first
+
+GOAL_P99_US = 200.0
+
+
+def measurement_stream(duration: float):
+    from gyropto_ros.model import GyroptoModel, SpectralExcitation, load_device, load_hydrodynamics, simulate
+    from gyropto_ros.model.sensors import SensorConfig, SensorModel
+    from gyropto_ros.waves import load_sea_state
+
+    device = load_device()
+    hydro = load_hydrodynamics(device)
+    model = GyroptoModel(device, hydro, dof=4)
+    sea = load_sea_state("two_harmonic")
+    excitation = SpectralExcitation(hydro, sea).tabulate(0.0, duration + 1.0, 0.01)
+    x0 = model.initial_state(ring=3.5, ring_speed=-sea.peak_frequency)
+    r = simulate(model, excitation, duration, 0.005, coupling_cc=0.052, x0=x0)
+    sensors = SensorModel(SensorConfig((4096,) * 5, (1e-4,) * 5, (0.0,) * 5, 1))
+    return r.t, np.array([sensors.measure(p, v)[0] for p, v in zip(r.positions, r.velocities, strict=True)])
+
+
+def bench(duration: float) -> dict:
+    from gyropto_ros.control import Controller, load_controller_config
+
+    t, z = measurement_stream(duration)
+    ctrl = Controller(load_controller_config())
+    times = np.empty(len(t))
+    changed = np.zeros(len(t), bool)
+    cc = ctrl.command
+    for k in range(len(t)):
+        before = cc
+        t0 = time.perf_counter_ns()
+        cc = ctrl.on_measurement(t[k], z[k], cc).coupling_cc
+        times[k] = (time.perf_counter_ns() - t0) * 1e-3
+        changed[k] = cc != before
+    steady = times[len(t) // 10:]  # skip the first 10 % (start-up, import warm-up)
+    miss = times[changed]
+    return {
+        "what": "controller compute per measurement (Controller.on_measurement)",
+        "measurements": int(len(t)),
+        "p50_us": float(np.percentile(steady, 50)),
+        "p99_us": float(np.percentile(steady, 99)),
+        "max_us": float(steady.max()),
+        "p99_us_cc_changed": float(np.percentile(miss, 99)) if miss.size else float("nan"),
+        "fraction_cc_changed": float(changed.mean()),
+        "goal_p99_us": GOAL_P99_US,
+        "meets_goal": bool(np.percentile(steady, 99) <= GOAL_P99_US),
+        "python": platform.python_version(),
+        "machine": platform.machine(),
+        "date": time.strftime("%Y-%m-%d"),
+    }
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--duration", type=float, default=120.0, help="seconds of 200 Hz measurements (default 120)")
+    args = p.parse_args(argv)
+    res = bench(args.duration)
+    print(json.dumps(res))
+    print("| what | p50 µs | p99 µs | max µs | p99 µs (c_c changed) | goal |")
+    print("|---|---|---|---|---|---|")
+    print(f"| {res['what']} | {res['p50_us']:.0f} | {res['p99_us']:.0f} | {res['max_us']:.0f} | "
+          f"{res['p99_us_cc_changed']:.0f} | p99 ≤ {GOAL_P99_US:.0f} |")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
