@@ -5,7 +5,7 @@ A thin shell over ``gyropto_ros.model.sim_core.SimCore`` (docs/simulator.md): pa
 and ``c_c`` commands to the core → a loop owned by the main thread that integrates one control period at a
 time and publishes ``joint_states`` (measured), ``sim/truth``, ``generator/power``, ``coupling/cc_applied``
 and ``/clock``; ``/diagnostics`` every ``diagnostics_period`` from the same loop. No callback ever waits
-for another message.
+for another message; the loop's ``spin_once`` is ``io.wait.SubscriptionPump`` (one reused wait set).
 """
 
 from __future__ import annotations
@@ -16,7 +16,6 @@ import time
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -24,6 +23,7 @@ from std_msgs.msg import Float64
 
 from gyropto_ros.io import contract
 from gyropto_ros.io.node_support import declare, diagnostic_array, run_node, status
+from gyropto_ros.io.wait import SubscriptionPump
 from gyropto_ros.model.sim_core import NODE_KEY, SimConfig, build_core, parameter_defaults
 
 BUSY_WAIT = 3e-4  # s: real time spins the last bit before a deadline instead of sleeping through it
@@ -57,12 +57,13 @@ class SimNode(Node):
         self._pub_diagnostics = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS,
                                                   contract.DIAGNOSTICS_QOS)
         # subscriptions: callbacks only hand the value to the core
-        self.create_subscription(PointStamped, contract.WAVE_ELEVATION, self._on_wave, contract.WAVE_STREAM)
-        self.create_subscription(Float64, contract.CC_COMMAND, self._on_command, contract.COMMAND)
+        subscriptions = [
+            self.create_subscription(PointStamped, contract.WAVE_ELEVATION, self._on_wave, contract.WAVE_STREAM),
+            self.create_subscription(Float64, contract.CC_COMMAND, self._on_command, contract.COMMAND),
+        ]
         self._next_diagnostics = time.monotonic()  # published from the loop (no timer to wait on)
 
-        self._spinner = SingleThreadedExecutor(context=self.context)
-        self._spinner.add_node(self)
+        self._pump = SubscriptionPump(self.context, subscriptions)  # the loop's spin_once (io/wait.py)
         self._measured_msg = JointState(name=list(contract.JOINT_NAMES))
         self._truth_msg = JointState(name=list(contract.JOINT_NAMES))
         self.get_logger().info(
@@ -102,13 +103,11 @@ class SimNode(Node):
 
     # ---- waiting -----------------------------------------------------------------------------------------
     def _spin(self, timeout: float) -> None:
-        if not self.context.ok():
-            raise ExternalShutdownException()
         now = time.monotonic()
         if now >= self._next_diagnostics:
             self._next_diagnostics = now + self.config.diagnostics_period
             self.publish_diagnostics()
-        self._spinner.spin_once(timeout_sec=timeout)
+        self._pump.spin_once(timeout)
 
     def _spin_until(self, done, timeout: float) -> bool:
         """spin_once until ``done()`` or ``timeout`` [s wall] passes; True if done."""
