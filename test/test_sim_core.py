@@ -268,3 +268,22 @@ def test_parameters_build_a_config():
 def test_malformed_parameters_are_config_errors_naming_parameter_value_and_range(key, value, message):
     with pytest.raises(ConfigError, match=message):
         SimConfig.from_parameters(dict(PARAMS, **{key: value}))
+
+
+def test_three_dof_core_has_a_rigid_flywheel_and_agrees_with_batch():
+    from gyropto_ros.model import simulate
+
+    core = make_core(dof=3, initial_ring=3.5, initial_ring_speed=-math.pi)
+    feed(core, 2.0)
+    rows = []
+    for _ in range(100):
+        s = core.sample()
+        rows.append(s.velocities)
+        assert s.positions[4] == s.positions[3] and s.velocities[4] == s.velocities[3]  # flywheel = spin axis
+        assert s.effort[3] == s.effort[4] == pytest.approx(-core.model.device.generator_cg * s.velocities[3])
+        core.step()
+    t = np.arange(-4, 101) * 0.02
+    table = core.waves.converter.table(t, np.where(t < 0, 0.0, 0.1 * np.cos(np.pi * t)))
+    x0 = core.model.initial_state(ring=3.5, ring_speed=-math.pi)
+    res = simulate(core.model, table, 0.5, control_period=0.005, x0=x0, step=1e-3)
+    np.testing.assert_allclose(np.array(rows), res.velocities[:100], rtol=1e-9, atol=1e-9)
