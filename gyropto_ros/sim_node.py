@@ -10,6 +10,7 @@ for another message; the loop's ``spin_once`` is ``io.wait.SubscriptionPump`` (o
 
 from __future__ import annotations
 
+import gc
 import os
 import time
 
@@ -135,6 +136,10 @@ class SimNode(Node):
     def run(self) -> None:
         self._wait_for_first_wave()
         self.core.warm_up()
+        # Everything built so far (numpy, scipy, numba, the model) moves out of the collector's sight: a full
+        # collection over it took ~60 ms, a burst of missed real-time periods (docs/simulator.md)
+        gc.collect()
+        gc.freeze()
         if not self._spin_until(self.core.waves_ready, self.config.wave_timeout):
             self.core.note_wave_stall()
         if self.config.mode == "lockstep":
