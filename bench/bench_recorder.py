@@ -54,15 +54,19 @@ def writer_rate(n: int, folder: Path) -> float:
     return n / (time.perf_counter() - t0)
 
 
-def record(node, folder: Path, name: str, topics: dict, rate: float, duration: float) -> dict:
+def record(node, folder: Path, name: str, topics: dict, rate: float, duration: float, depth: int = 0) -> dict:
     """Publish each of ``topics`` ({relative name: message}) at ``rate`` Hz for ``duration`` s into a
     bag_record process; returns published, recorded, lost and the recorder's CPU fraction."""
     from ros_harness import interrupt, start
 
     from gyropto_ros.io import bags, contract
 
-    pubs = {t: node.create_publisher(type(m), contract.absolute(t), contract.MEASUREMENT_PUBLISH)
-            for t, m in topics.items()}
+    qos = contract.MEASUREMENT_PUBLISH
+    if depth:
+        from rclpy.qos import QoSProfile
+
+        qos = QoSProfile(depth=depth, reliability=qos.reliability, history=qos.history, durability=qos.durability)
+    pubs = {t: node.create_publisher(type(m), contract.absolute(t), qos) for t, m in topics.items()}
     bag = folder / name
     patterns = "[" + ", ".join(topics) + "]"
     proc = start("bag_record", "--ros-args", "-p", f"output:={bag}", "-p", f"topics:={patterns}",
@@ -95,11 +99,19 @@ def record(node, folder: Path, name: str, topics: dict, rate: float, duration: f
     return {"published": published, "recorded": recorded, "lost": published - recorded, "cpu": cpu}
 
 
+def _busy():
+    while True:
+        pass
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=20.0, help="recording time of each case [s]")
     parser.add_argument("--burst-rate", type=float, default=2000.0, help="joint_states rate of the burst case [Hz]")
     parser.add_argument("--writer-messages", type=int, default=100_000)
+    parser.add_argument("--publisher-depth", type=int, default=0,
+                        help="KEEP_LAST depth of the publishers (default: the contract's MEASUREMENT_PUBLISH)")
+    parser.add_argument("--busy", type=int, default=0, help="busy-loop processes competing for the cores")
     args = parser.parse_args(argv)
 
     import rclpy
@@ -117,17 +129,25 @@ def main(argv=None) -> int:
                                                      effort=[0.1] * 3),
             contract.GENERATOR_POWER: Float64(data=1.0), contract.CC_APPLIED: Float64(data=0.5),
             contract.CC_COMMAND: Float64(data=0.5)}
+    import multiprocessing
+
+    hogs = [multiprocessing.Process(target=_busy, daemon=True) for _ in range(args.busy)]
+    for h in hogs:
+        h.start()
     rclpy.init()
     node = Node("bench_recorder")
     results = {}
     with tempfile.TemporaryDirectory() as tmp:
         folder = Path(tmp)
         results["writer_rate"] = writer_rate(args.writer_messages, folder)
-        results["record_200hz"] = record(node, folder, "steady", load, 200.0, args.duration)
+        results["record_200hz"] = record(node, folder, "steady", load, 200.0, args.duration, args.publisher_depth)
         results["record_burst"] = record(node, folder, "burst", {contract.JOINT_STATES: joint_state()},
-                                         args.burst_rate, min(args.duration, 10.0))
+                                         args.burst_rate, min(args.duration, 10.0), args.publisher_depth)
+    for h in hogs:
+        h.terminate()
     node.destroy_node()
     rclpy.shutdown()
+    results["busy"], results["publisher_depth"] = args.busy, args.publisher_depth or contract.MEASUREMENT_PUBLISH.depth
     results["machine"] = f"{platform.node()} {os.cpu_count()} cores, Python {platform.python_version()}"
     print(json.dumps(results))
     steady, burst = results["record_200hz"], results["record_burst"]

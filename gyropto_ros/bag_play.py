@@ -14,6 +14,8 @@ Parameters:
   too (without it the first reliable samples arrive in a late burst).
 - ``handshake_topic``, ``handshake_reply``, ``handshake_timeout`` [s]: lockstep replay; after each message
   on ``handshake_topic`` wait for one message on ``handshake_reply`` (a controller's command).
+  ``handshake_output``: a bag folder to record every reply in (the player's reliable reader sees each
+  one; a command publisher of depth 1 may overwrite replies before a slower third reader takes them).
 Exits 0 when the bag is played; an unreadable bag is a one-line error and exit code ≠ 0.
 """
 
@@ -50,6 +52,7 @@ class BagPlayNode(Node):
             "handshake_topic": "",
             "handshake_reply": "",
             "handshake_timeout": 1.0,
+            "handshake_output": "",
         })
         if not p["bag"]:
             raise ConfigError("parameter 'bag' of bag_play: required (the bag folder to play)")
@@ -74,11 +77,18 @@ class BagPlayNode(Node):
         self.clock = self.create_publisher(Clock, contract.CLOCK, contract.CLOCK_QOS) if p["clock"] else None
         self.handshake_topic = contract.absolute(p["handshake_topic"]) if p["handshake_topic"] else ""
         self.replies = 0
+        self.reply_writer = None
         if self.handshake_topic:
-            reply = contract.absolute(p["handshake_reply"] or "")
+            if not p["handshake_reply"]:
+                raise ConfigError("handshake_reply of bag_play: required with handshake_topic (the reply topic)")
+            reply = contract.absolute(p["handshake_reply"])
             reply_type = info.topics[reply].msgtype if reply in info.topics else self._graph_type(reply)
-            self.create_subscription(bags.message_class(reply_type), reply, self._on_reply,
-                                     QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE), raw=True)
+            reply_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+            if p["handshake_output"]:
+                self.reply_writer = bags.BagWriter(p["handshake_output"])
+                self.reply_writer.add_topic(reply, reply_type, [reply_qos])
+                self.reply_topic = reply
+            self.create_subscription(bags.message_class(reply_type), reply, self._on_reply, reply_qos, raw=True)
         self.counts = {t: 0 for t in self.played}
         self.handshake_timeouts = 0
         self.executor_ = SingleThreadedExecutor(context=self.context)
@@ -95,8 +105,14 @@ class BagPlayNode(Node):
             time.sleep(0.05)
         raise ConfigError(f"handshake_reply {topic} of bag_play: not in the bag and nobody offers it")
 
-    def _on_reply(self, _data):
+    def _on_reply(self, data, info):
         self.replies += 1
+        if self.reply_writer is not None:
+            self.reply_writer.write(self.reply_topic, info["received_timestamp"], data)
+
+    def close(self):
+        if self.reply_writer is not None:
+            self.reply_writer.close()
 
     def _spin_for(self, seconds: float) -> None:
         """Serve callbacks for ``seconds`` of wall time (at least once)."""

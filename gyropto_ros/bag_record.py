@@ -2,9 +2,11 @@
 
 Parameters: ``output`` (bag folder; refused if it exists), ``topics`` (fnmatch patterns of names;
 relative names resolve in ``/gyropto``; default every ``/gyropto`` topic, ``/diagnostics`` and
-``/clock``), ``discovery_period`` [s], ``diagnostics_period`` [s]. Topics are subscribed as they appear,
-raw (serialized CDR, any type), with a QoS that matches their publishers' offers. Stamps are the
-receive time (sim time when ``use_sim_time`` is true). SIGINT closes the bag cleanly.
+``/clock``), ``discovery_period`` [s], ``diagnostics_period`` [s]. The contract's topics are subscribed at
+start-up with the contract's QoS; other topics as they appear, with a QoS that matches their publishers'
+offers (a contract topic is subscribed again if a publisher offers less, e.g. best effort). Raw
+subscriptions: serialized CDR, any type. Stamps are the receive time (sim time when ``use_sim_time`` is
+true). SIGINT closes the bag cleanly.
 """
 
 from __future__ import annotations
@@ -35,39 +37,77 @@ class BagRecordNode(Node):
         self.use_sim_time = self.get_parameter("use_sim_time").value
         self.writer = bags.BagWriter(output)
         self.skipped: dict[str, str] = {}  # topic -> why it is not recorded
-        self.subscriptions_by_topic = {}
+        self.subscriptions_by_topic = {}  # topic -> (subscription, its QoS)
+        self.types: dict[str, str] = {}
 
         self.diagnostics = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
         self.create_timer(p["discovery_period"], self.discover)
         self.create_timer(p["diagnostics_period"], self.publish_diagnostics)
         self.get_logger().info(f"recording {self.patterns} to {self.writer.path}")
+        # contract topics are subscribed at once with the contract's QoS: nothing is lost while a node that
+        # publishes from its first moment is being discovered
+        known = {contract.absolute(t): msgtype for t, msgtype in contract.TOPIC_TYPES.items()}
+        for topic in bags.select_topics(list(known), self.patterns):
+            self.subscribe(topic, known[topic], bags.recording_qos([bags.CONTRACT_OFFERS[topic]]))
         self.discover()
+
+    def subscribe(self, topic: str, msgtype: str, qos) -> None:
+        try:
+            msg_class = bags.message_class(msgtype)
+        except bags.BagError as exc:
+            self.skipped[topic] = str(exc)
+            self.get_logger().warning(f"not recording {topic}: {exc}")
+            return
+        old = self.subscriptions_by_topic.pop(topic, None)
+        if old is not None:
+            self.destroy_subscription(old[0])
+        self.types[topic] = msgtype
+        sub = self.create_subscription(msg_class, topic, self._writer_for(topic), qos, raw=True)
+        self.subscriptions_by_topic[topic] = (sub, qos)
+        self.get_logger().info(f"recording {topic} ({msgtype}, {qos.reliability.name}, "
+                               f"{qos.durability.name}, depth {qos.depth})")
+
+    def add_to_bag(self, topic: str, publishers) -> bool:
+        """The topic's connection in the bag, with the offers of ``publishers`` (the contract's offer
+        when none is known yet). False if its type cannot be described."""
+        if self.writer.has_topic(topic):
+            return True
+        contract_offer = [bags.CONTRACT_OFFERS[topic]] if topic in bags.CONTRACT_OFFERS else []
+        offers = [i.qos_profile for i in publishers] or contract_offer
+        type_hash = str(publishers[0].topic_type_hash) if publishers else None
+        try:
+            self.writer.add_topic(topic, self.types[topic], offers, type_hash)
+        except bags.BagError as exc:
+            self.skipped[topic] = str(exc)
+            self.get_logger().warning(f"not recording {topic}: {exc}")
+            return False
+        return True
 
     def discover(self):
         names_types = dict(self.get_topic_names_and_types())
-        wanted = bags.select_topics(names_types, self.patterns)
-        for topic in wanted:
-            if topic in self.subscriptions_by_topic or topic in self.skipped:
+        for topic in bags.select_topics(list(names_types), self.patterns):
+            if topic in self.skipped:
                 continue
             publishers = self.get_publishers_info_by_topic(topic)
             if not publishers:
                 continue  # only subscribers so far: its QoS offer is not known yet
-            msgtype = names_types[topic][0]
-            try:
-                msg_class = bags.message_class(msgtype)
-                self.writer.add_topic(topic, msgtype, [i.qos_profile for i in publishers],
-                                      str(publishers[0].topic_type_hash))
-            except bags.BagError as exc:
-                self.skipped[topic] = str(exc)
-                self.get_logger().warning(f"not recording {topic}: {exc}")
-                continue
-            qos = bags.recording_qos([i.qos_profile for i in publishers])
-            self.subscriptions_by_topic[topic] = self.create_subscription(
-                msg_class, topic, self._writer_for(topic), qos, raw=True)
-            self.get_logger().info(f"recording {topic} ({msgtype}, {qos.reliability.name}, depth {qos.depth})")
+            offers = [i.qos_profile for i in publishers]
+            current = self.subscriptions_by_topic.get(topic)
+            if current is None:
+                self.subscribe(topic, names_types[topic][0], bags.recording_qos(offers))
+            elif not bags.matches(current[1], offers):
+                # e.g. a best-effort rig driver where the contract says reliable: take what it offers
+                self.get_logger().warning(f"{topic}: a publisher offers less than {current[1].reliability.name}/"
+                                          f"{current[1].durability.name}: subscribing again to match it")
+                self.subscribe(topic, self.types[topic], bags.recording_qos(offers))
+            if topic in self.subscriptions_by_topic:
+                self.add_to_bag(topic, publishers)
 
     def _writer_for(self, topic):
         def on_message(data, info):
+            if not self.writer.has_topic(topic) and not self.add_to_bag(
+                    topic, self.get_publishers_info_by_topic(topic)):
+                return
             stamp = self.get_clock().now().nanoseconds if self.use_sim_time else info["received_timestamp"]
             self.writer.write(topic, stamp, data)
         return on_message

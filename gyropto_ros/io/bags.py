@@ -35,7 +35,22 @@ BAG_VERSION = 9
 STORAGE = "mcap"
 # what the recorder takes when no `topics` are given: fnmatch patterns of absolute names
 DEFAULT_TOPICS = (contract.NAMESPACE + "/*", contract.DIAGNOSTICS, contract.CLOCK)
-RECORD_DEPTH = 1000  # the recorder's queue: deep, so a burst is not dropped while the bag is written
+RECORD_DEPTH = 10000  # per topic: the recorder may fall behind for seconds on a shared machine and catch up
+
+# what the contract's publishers offer, by absolute topic: the recorder subscribes to these before any
+# publisher appears, so a node that starts publishing at once (the lockstep sim) loses nothing to discovery
+CONTRACT_OFFERS = {
+    contract.absolute(contract.WAVE_ELEVATION): contract.WAVE_STREAM,
+    contract.absolute(contract.WAVE_DESCRIPTION): contract.LATCHED,
+    contract.absolute(contract.JOINT_STATES): contract.MEASUREMENT_PUBLISH,
+    contract.absolute(contract.GENERATOR_POWER): contract.MEASUREMENT_PUBLISH,
+    contract.absolute(contract.CC_COMMAND): contract.COMMAND,
+    contract.absolute(contract.CC_APPLIED): contract.MEASUREMENT_PUBLISH,
+    contract.absolute(contract.CONTROLLER_ESTIMATE): contract.MEASUREMENT_PUBLISH,
+    contract.absolute(contract.SIM_TRUTH): contract.MEASUREMENT_PUBLISH,
+    contract.DIAGNOSTICS: contract.DIAGNOSTICS_QOS,
+    contract.CLOCK: contract.CLOCK_QOS,
+}
 
 
 class BagError(ConfigError):
@@ -119,6 +134,14 @@ def recording_qos(offered: Sequence[QoSProfile], depth: int = RECORD_DEPTH) -> Q
         reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
         durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
     )
+
+
+def matches(subscription: QoSProfile, offered: Sequence[QoSProfile]) -> bool:
+    """True when a subscription's reliability and durability requests are met by every offer."""
+    reliable = subscription.reliability == ReliabilityPolicy.RELIABLE
+    latched = subscription.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    return all((not reliable or q.reliability == ReliabilityPolicy.RELIABLE)
+               and (not latched or q.durability == DurabilityPolicy.TRANSIENT_LOCAL) for q in offered)
 
 
 def playback_qos(offered: Sequence[Qos], depth: int = RECORD_DEPTH) -> QoSProfile:
