@@ -16,7 +16,8 @@
     # initial_ring: [rad] ψ(0); default calibration.initial_ring of device_file
     # initial_ring_speed: [rad/s] ψ̇(0) (flywheel at N ψ̇(0)); default calibration.initial_ring_speed × ω0
     #   of the calibration's harmonic sea (ω0 = π rad/s for T = 2 s)
-    command_timeout: 1.0          # [s wall] lockstep wait for each reply; 0 = never wait (open loop)
+    command_timeout: 0.25         # [s wall] lockstep wait for each reply (a reply takes < 1 ms; a lost
+                                  # best-effort joint_states costs one timeout); 0 = never wait (open loop)
     command_timeouts_before_free_run: 3   # consecutive timeouts, then run on without waiting until a reply
     wave_timeout: 2.0             # [s wall] lockstep wait for the wave stream to cover the next period
     wave_sample_rate: 50.0        # [Hz] the grid of wave/elevation stamps (wave_node's rate)

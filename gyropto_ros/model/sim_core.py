@@ -60,7 +60,7 @@ class SimConfig:
     coupling_cc_min: float = 0.0  # N m s
     coupling_cc_max: float = 0.5  # N m s
     coupling_cc_initial: float = 0.052  # N m s
-    command_timeout: float = 1.0  # s wall; 0 = never wait (open loop at the held c_c)
+    command_timeout: float = 0.25  # s wall; 0 = never wait (open loop at the held c_c)
     command_timeouts_before_free_run: int = 3
     wave_timeout: float = 2.0  # s wall
     wave_sample_rate: float = 50.0  # Hz
