@@ -11,10 +11,14 @@ true). SIGINT closes the bag cleanly.
 
 from __future__ import annotations
 
+import time
 from datetime import datetime, timezone
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.subscription import Subscription
 
 from gyropto_ros.config import ConfigError
 from gyropto_ros.io import bags, contract
@@ -23,7 +27,8 @@ from gyropto_ros.io.node_support import declare, diagnostic_array, run_node, sta
 
 class BagRecordNode(Node):
     def __init__(self):
-        super().__init__("bag_record", namespace=contract.NAMESPACE)
+        # no parameter services: the recorder's loop serves only subscriptions (``spin`` below)
+        super().__init__("bag_record", namespace=contract.NAMESPACE, start_parameter_services=False)
         p = declare(self, {
             "output": "",
             "topics": list(bags.DEFAULT_TOPICS),
@@ -41,8 +46,7 @@ class BagRecordNode(Node):
         self.types: dict[str, str] = {}
 
         self.diagnostics = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
-        self.create_timer(p["discovery_period"], self.discover)
-        self.create_timer(p["diagnostics_period"], self.publish_diagnostics)
+        self.discovery_period, self.diagnostics_period = p["discovery_period"], p["diagnostics_period"]
         self.get_logger().info(f"recording {self.patterns} to {self.writer.path}")
         # contract topics are subscribed at once with the contract's QoS: nothing is lost while a node that
         # publishes from its first moment is being discovered
@@ -127,8 +131,51 @@ class BagRecordNode(Node):
               flush=True)
 
 
+def spin(node: BagRecordNode) -> None:
+    """The recorder's loop: discovery and diagnostics when due, otherwise wait on the subscriptions and
+    drain every queued message. One reused rcl wait set (as ``io.wait.SubscriptionPump``): rclpy's
+    executor costs ~170 µs a call plus its per-callback overhead, several times the cost of writing a
+    message, and that decides how far the recorder falls behind on a shared machine."""
+    context = node.context
+    wait_set, subs = None, ()
+    next_discovery = next_diagnostics = time.monotonic()
+    while context.ok():
+        now = time.monotonic()
+        if now >= next_discovery:
+            node.discover()
+            next_discovery = now + node.discovery_period
+        if now >= next_diagnostics:
+            node.publish_diagnostics()
+            next_diagnostics = now + node.diagnostics_period
+        if tuple(node.subscriptions) != subs:  # subscribed to a new topic (or the time source's /clock)
+            subs = tuple(node.subscriptions)
+            wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, context.handle)
+        timeout = max(0.0, min(next_discovery, next_diagnostics) - time.monotonic())
+        with context.handle:
+            wait_set.clear_entities()
+            for sub in subs:
+                with sub.handle:
+                    wait_set.add_subscription(sub.handle)
+            wait_set.wait(int(timeout * 1e9))
+            ready = wait_set.get_ready_entities("subscription")
+        for sub in subs:
+            if sub.handle.pointer not in ready:
+                continue
+            with_info = sub._callback_type is Subscription.CallbackType.WithMessageInfo
+            while context.ok():
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    break
+                if with_info:
+                    sub.callback(*taken)
+                else:
+                    sub.callback(taken[0])
+    raise ExternalShutdownException()
+
+
 def main(args=None):
-    return run_node(BagRecordNode, args)
+    return run_node(BagRecordNode, args, spin=spin)
 
 
 if __name__ == "__main__":
