@@ -56,7 +56,7 @@ class SimNode(Node):
         self._pub_cc_applied = self.create_publisher(Float64, contract.CC_APPLIED, contract.MEASUREMENT_PUBLISH)
         self._pub_clock = self.create_publisher(Clock, contract.CLOCK, contract.CLOCK_QOS)
         self._pub_diagnostics = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS,
-                                                  contract.DIAGNOSTICS_QOS)
+                                                      contract.DIAGNOSTICS_QOS)
         # subscriptions: callbacks only hand the value to the core
         subscriptions = [
             self.create_subscription(PointStamped, contract.WAVE_ELEVATION, self._on_wave, contract.WAVE_STREAM),
