@@ -214,6 +214,18 @@ def test_real_time_mode_paces_sim_time_by_the_wall_clock_and_applies_commands_as
     assert np.all(cc[switch:] == 0.15)
 
 
+def test_real_time_holds_the_last_sample_of_a_stalled_wave_stream_and_flags_it(ros_context, tmp_path):
+    from gyropto_ros.model import ElevationExcitation, load_device, load_hydrodynamics
+
+    preview = ElevationExcitation(load_hydrodynamics(load_device()), 0.02).preview
+    run = finished_run(ros_context, tmp_path, dict(mode="real_time", duration=1.0),
+                       feeder=dict(stop_at=0.5 + preview))
+    d = run.recorder.last_diagnostics()
+    assert d["periods"] == "200" and d["wave_stalls"] == "1" and d["wave_stalled"] == "True"
+    assert 90 <= int(d["held_periods"]) <= 110  # the last ~0.5 s ran on the held sample
+    assert run.recorder.diagnostics[-1][0] == 2 and "stalled" in run.recorder.diagnostics[-1][1]
+
+
 @pytest.mark.parametrize("args, message", [
     (["-p", "control_rate:=-5.0"], "control_rate = -5.0"),
     (["-p", "mode:=fast"], "mode = 'fast'"),
