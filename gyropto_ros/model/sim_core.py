@@ -26,6 +26,7 @@ Conventions:
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
@@ -40,6 +41,7 @@ PARAMETERS_FILE = "sim.yaml"  # in config/: the node's parameters, also its defa
 NODE_KEY = "/**/sim_node"
 JOINTS = 5  # float_pitch, float_yaw, ring, spin_axis, flywheel (io/contract.JOINT_NAMES)
 GRID_TOLERANCE = 1e-6  # s: how far a stamp may sit from the sample grid
+LATENESS_WINDOW = 60.0  # s of periods over which the real-time lateness quantiles are reported
 AHEAD_CHUNK = 64  # grid points of excitation computed ahead per convolution call (when the samples are there)
 
 # diagnostic levels (diagnostic_msgs/DiagnosticStatus values)
@@ -439,7 +441,8 @@ class SimCore:
         self.held_periods = 0  # periods integrated with held η
         # real-time bookkeeping
         self.deadline_misses = 0
-        self._lateness: list[float] = []
+        # lateness of the last LATENESS_WINDOW s of periods (bounded: its quantile is taken every diagnostics)
+        self._lateness: deque[float] = deque(maxlen=max(1, int(LATENESS_WINDOW * config.control_rate)))
         self.lateness_max = 0.0
 
     # -- time ------------------------------------------------------------------------------------------
@@ -513,8 +516,6 @@ class SimCore:
         """Wall-clock lateness [s] of a sample's publication after its deadline; more than one period late is a
         deadline miss (counted; the loop then catches up without waiting)."""
         self._lateness.append(lateness)
-        if len(self._lateness) > 100000:
-            del self._lateness[:50000]
         self.lateness_max = max(self.lateness_max, lateness)
         missed = lateness > self.period
         if missed:
@@ -522,6 +523,7 @@ class SimCore:
         return missed
 
     def lateness_quantile(self, q: float) -> float:
+        """Quantile ``q`` of the lateness [s] over the last ``LATENESS_WINDOW`` s of periods."""
         return float(np.quantile(self._lateness, q)) if self._lateness else 0.0
 
     def warm_up(self) -> None:
@@ -597,7 +599,7 @@ class SimCore:
         if self.config.mode == "real_time":
             values.update({
                 "deadline_misses": self.deadline_misses,
-                "lateness_p99_ms": f"{1e3 * self.lateness_quantile(0.99):.3f}",
+                "lateness_p99_ms": f"{1e3 * self.lateness_quantile(0.99):.3f}",  # over the last 60 s
                 "lateness_max_ms": f"{1e3 * self.lateness_max:.3f}",
             })
         problems = []
