@@ -66,9 +66,10 @@ MEASUREMENT_PUBLISH = QoSProfile(
 MEASUREMENT_SUBSCRIBE = QoSProfile(
     depth=50, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST,
     durability=DurabilityPolicy.VOLATILE)
-# Commands: the newest one is the one that matters.
+# Commands: RELIABLE; subscribers apply them in order, so the newest wins. Depth 10, not 1: with a
+# writer history of 1 a recorder that falls a few ms behind loses commands (seen at 200 Hz).
 COMMAND = QoSProfile(
-    depth=1, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+    depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
     durability=DurabilityPolicy.VOLATILE)
 # The wave stream runs ahead of the clock by its preview horizon: deep enough to hold it.
 WAVE_STREAM = QoSProfile(
