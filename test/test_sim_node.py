@@ -196,22 +196,29 @@ def test_a_controller_that_goes_away_costs_counted_timeouts_then_free_run_until_
 
 
 def test_real_time_mode_paces_sim_time_by_the_wall_clock_and_applies_commands_as_they_arrive(ros_context, tmp_path):
-    run = finished_run(ros_context, tmp_path, dict(mode="real_time", duration=2.0),
+    # SCHED_FIFO as on the rig (if refused, the node warns and runs at normal priority)
+    run = finished_run(ros_context, tmp_path, dict(mode="real_time", duration=2.0, real_time_priority=50),
                        command=lambda t: 0.05 if t < 1.0 else 0.15)
     d = run.recorder.last_diagnostics()
     assert d["periods"] == "400"
-    stamps = np.array([s[0] for s in run.recorder.joint_states])
+    truth = run.recorder.truth
+    stamps = np.array([s[0] for s in truth])
     # a loaded test process may drop a few of a catch-up burst; what arrives is on the 5 ms grid, in order
     assert len(stamps) >= 300 and stamps[-1] == pytest.approx(2.0)
     assert np.all(np.diff(stamps) > 0) and np.allclose(np.round(stamps / 0.005) * 0.005, stamps, atol=1e-9)
     assert 2.0 < run.wall < 9.0  # 2 s of sim time take at least 2 s of wall time (plus start-up)
     # jitter is a benchmark figure (bench/bench_sim.py, goal p99 ≤ 1 ms); on a shared, loaded 2-core machine
-    # the OS may hold the process back now and then, so here only gross pacing failures fail
+    # only gross pacing failures fail here
     assert int(d["deadline_misses"]) <= 80  # ≤ 20 % of the periods more than one period late
-    cc = np.array(run.recorder.cc_applied)
-    switch = int(np.argmax(cc == 0.15))
-    assert 200 < switch <= 240  # the reply to t = 1.0 s is applied when it arrives (zero-order hold)
-    assert np.all(cc[switch:] == 0.15)
+    # the c_c applied at each stamp, from the spin-axis effort M_c = c_c (ϑ̇ − θ̇) of sim/truth
+    slip = np.array([s[2][4] - s[2][3] for s in truth])
+    ok = np.abs(slip) > 1e-3  # (no slip at t = 0)
+    cc = np.array([s[3][3] for s in truth])[ok] / slip[ok]
+    t = stamps[ok]
+    switch = t[np.argmax(np.isclose(cc, 0.15, rtol=1e-6))]
+    assert 1.0 < switch <= 1.2  # the reply to t = 1.0 s is applied when it arrives (zero-order hold)
+    assert np.allclose(cc[(t > 0.1) & (t <= 1.0)], 0.05, rtol=1e-6)
+    assert np.allclose(cc[t >= switch], 0.15, rtol=1e-6)
 
 
 def test_real_time_holds_the_last_sample_of_a_stalled_wave_stream_and_flags_it(ros_context, tmp_path):
