@@ -12,12 +12,13 @@
     coupling_cc_min: 0.005           # PLACEHOLDER hardware range of the magnetic coupling
     coupling_cc_max: 0.2             # PLACEHOLDER
     coupling_cc_safe: 0.052          # seed value: the passive device keeps sync with it
-    coupling_cc_nominal: 0.052       # centre of the semi-active law
+    coupling_cc_nominal: 0.013       # the law's c_c at the reference speed (tuned, docs/control.md)
     coupling_cc_rate_max: 0.05       # [N m s / s] PLACEHOLDER slew limit of the coupling driver
     # --- semi-active law (docs/control.md) ---
     law_reference_speed: 70.8        # [rad/s] spin-axis speed N·ω of the design sea (seed: 22.54 × π)
-    law_speed_exponent: 0.0          # nominal scales as (synchronous speed / reference) ** exponent
-    law_deficit_gain: 1.0            # c_c change per unit relative speed deficit, in units of nominal
+    law_speed_exponent: 3.0          # nominal scales as (synchronous speed / reference) ** exponent
+    law_speed_scale_max: 1.5         # cap of that scale (no run-away when the ring locks above ω0)
+    law_deficit_gain: -5.0           # c_c change per unit relative speed deficit, in units of nominal
     law_deviation_gain: 0.0          # c_c change per unit |speed deficit|, in units of nominal
     law_slip_gain: 0.0               # c_c change per unit slip-ratio excess, in units of nominal
     law_fast_time: 0.5               # [s] low-pass of |θ̇| (removes the 2ω ripple)

@@ -9,6 +9,7 @@ from gyropto_ros.control import Estimate, load_controller_config
 from gyropto_ros.control.law import CouplingLaw
 
 CONFIG = load_controller_config()
+BASE = CONFIG.replace(law_speed_exponent=0.0, coupling_cc_nominal=0.05)  # speed-independent unless set
 
 
 def estimate(spin=-70.0, fly=-69.0, slip_var=1e-4):
@@ -28,7 +29,7 @@ def settle(law, spin=-70.0, fly=-69.0, seconds=60.0, dt=0.005, t0=0.0):
 def test_speed_deficit_moves_the_target_by_the_sign_of_the_deficit_gain(gain):
     """The ring falling 10 % below its synchronous speed moves the target up for a positive
     law_deficit_gain and down for a negative one, by nominal·gain·deficit (within the play)."""
-    cfg = CONFIG.replace(law_deficit_gain=gain, law_slip_gain=0.0)
+    cfg = BASE.replace(law_deficit_gain=gain, law_slip_gain=0.0)
     law = CouplingLaw(cfg)
     steady, t = settle(law)
     assert steady == pytest.approx(cfg.coupling_cc_nominal, abs=cfg.law_deadband + 1e-9)
@@ -41,7 +42,7 @@ def test_speed_deficit_moves_the_target_by_the_sign_of_the_deficit_gain(gain):
 
 
 def test_slip_excess_raises_the_target_for_a_positive_slip_gain():
-    cfg = CONFIG.replace(law_deficit_gain=0.0, law_slip_gain=2.0)
+    cfg = BASE.replace(law_deficit_gain=0.0, law_slip_gain=10.0)
     law = CouplingLaw(cfg)
     steady_slip = cfg.generator_cg / (cfg.coupling_cc_nominal + cfg.generator_cg) * 70.0
     base, t = settle(law, spin=-70.0, fly=-70.0 + steady_slip)
@@ -51,7 +52,7 @@ def test_slip_excess_raises_the_target_for_a_positive_slip_gain():
 
 
 def test_untrusted_estimate_or_slow_flywheel_targets_the_safe_cc():
-    cfg = CONFIG.replace(law_deficit_gain=3.0, coupling_cc_nominal=0.1)
+    cfg = BASE.replace(law_deficit_gain=3.0, coupling_cc_nominal=0.1)
     law = CouplingLaw(cfg)
     settle(law)
     assert law.target(100.0, estimate(slip_var=(2 * cfg.law_slip_std_max) ** 2)) == pytest.approx(
@@ -63,7 +64,7 @@ def test_untrusted_estimate_or_slow_flywheel_targets_the_safe_cc():
 
 def test_play_holds_the_target_against_wiggles_smaller_than_the_deadband():
     """Speed noise that moves the raw target by less than ±deadband leaves the held target constant."""
-    cfg = CONFIG.replace(law_deficit_gain=1.0, law_deadband=0.004)
+    cfg = BASE.replace(law_deficit_gain=1.0, law_deadband=0.004)
     law = CouplingLaw(cfg)
     _, t = settle(law)
     rng = np.random.default_rng(1)
@@ -96,7 +97,7 @@ def test_synchronous_speed_scales_the_nominal_by_the_speed_exponent():
 
 
 def test_absolute_deviation_gain_softens_for_deficits_of_either_sign():
-    cfg = CONFIG.replace(law_deficit_gain=0.0, law_deviation_gain=-5.0, law_deadband=0.0)
+    cfg = BASE.replace(law_deficit_gain=0.0, law_deviation_gain=-5.0, law_deadband=0.0)
     law = CouplingLaw(cfg)
     _, t = settle(law)
     behind, t = settle(law, spin=-66.5, fly=-65.5, seconds=2.0, t0=t)
@@ -104,3 +105,10 @@ def test_absolute_deviation_gain_softens_for_deficits_of_either_sign():
     _, t2 = settle(law2)
     ahead, _ = settle(law2, spin=-73.5, fly=-72.5, seconds=2.0, t0=t2)
     assert behind < cfg.coupling_cc_nominal and ahead < cfg.coupling_cc_nominal
+
+
+def test_speed_scale_is_capped_so_a_fast_lock_cannot_run_the_coupling_away():
+    cfg = CONFIG.replace(law_speed_exponent=3.0, law_speed_scale_max=1.5, law_deficit_gain=0.0, law_deadband=0.0)
+    speed = 1.4 * cfg.law_reference_speed  # 1.4³ = 2.74 > 1.5
+    capped, _ = settle(CouplingLaw(cfg), spin=-speed, fly=-speed + 1.0)
+    assert capped == pytest.approx(cfg.coupling_cc_nominal * 1.5, rel=1e-9)

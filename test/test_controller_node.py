@@ -109,7 +109,8 @@ def context():
 @pytest.fixture(scope="module")
 def controller(context, tmp_path_factory):
     log = tmp_path_factory.mktemp("controller")
-    proc = start("controller_node", *ros_arguments({"coupling_cc_nominal": 0.1, "coupling_cc_rate_max": 1.0}),
+    proc = start("controller_node", *ros_arguments({"coupling_cc_nominal": 0.1, "coupling_cc_rate_max": 1.0,
+                                                          "law_speed_exponent": 0.0, "law_deficit_gain": 0.0}),
                  log_dir=log)
     assert seen(context, proc), (log / "controller_node.log").read_text()
     rig = Rig(context)

@@ -47,6 +47,7 @@ class ControllerConfig:
     # semi-active law (docs/control.md)
     law_reference_speed: float  # [rad/s] spin-axis speed at which the nominal applies (N·ω of the design sea)
     law_speed_exponent: float  # nominal scales as (reference speed / law_reference_speed) ** exponent
+    law_speed_scale_max: float  # cap of that scale factor (no run-away when the ring locks above ω0)
     law_deficit_gain: float  # c_c change per unit relative ring-speed deficit, in units of nominal
     law_deviation_gain: float  # c_c change per unit |relative speed deficit|, in units of nominal
     law_slip_gain: float  # c_c change per unit slip ratio excess, in units of nominal
@@ -78,7 +79,7 @@ class ControllerConfig:
             v = getattr(self, f.name)
             number({f.name: v}, f.name, src)  # finite number
         pos = ("coupling_cc_rate_max", "law_fast_time", "law_slow_time", "law_min_speed", "law_reference_speed",
-               "law_slip_std_max",
+               "law_speed_scale_max", "law_slip_std_max",
                "watchdog_timeout", "time_jump_forward", "counts_per_rev", "inertia_flywheel_polar",
                "spin_axis_jerk_density", "flywheel_accel_density", "initial_speed_std", "initial_accel_std")
         for key in pos:

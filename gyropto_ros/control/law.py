@@ -73,7 +73,7 @@ class CouplingLaw:
         cc_now = s.held
         steady = c.generator_cg / (cc_now + c.generator_cg) if cc_now + c.generator_cg > 0 else 0.0
         excess = abs(estimate.slip) / abs(estimate.flywheel_speed) - steady
-        scale = (s.reference / c.law_reference_speed) ** c.law_speed_exponent
+        scale = min((s.reference / c.law_reference_speed) ** c.law_speed_exponent, c.law_speed_scale_max)
         raw = c.coupling_cc_nominal * scale * (1.0 + c.law_deficit_gain * deficit + c.law_deviation_gain * abs(deficit)
                                        + c.law_slip_gain * excess)
         s.terms = {"trusted": True, "deficit": deficit, "slip_excess": excess, "speed_scale": scale,

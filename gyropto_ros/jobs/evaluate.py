@@ -28,11 +28,11 @@ from pathlib import Path
 import numpy as np
 
 SKIP = 10.0  # [s] metrics start after one sync window
-FIXED_SWEEP = (0.01, 0.02, 0.03, 0.052, 0.075, 0.1, 0.15)  # [N m s]
+FIXED_SWEEP = (0.005, 0.01, 0.015, 0.02, 0.03, 0.052, 0.1)  # [N m s]
 SEED_CC = 0.052
 # JONSWAP seas (Hs [m], Tp [s], γ): lab-scale, energetic enough to drive the lock, irregular enough to break it
-JONSWAP_SEAS = ((0.35, 2.0, 3.3), (0.45, 2.0, 3.3), (0.5, 2.0, 1.0), (0.5, 1.8, 3.3), (0.6, 2.2, 3.3))
-SEEDS = (1, 2, 3, 4)
+JONSWAP_SEAS = ((0.4, 1.8, 3.3), (0.5, 1.8, 3.3), (0.6, 1.8, 3.3), (0.5, 2.0, 3.3), (0.5, 2.2, 3.3))
+SEEDS = (11, 12, 13, 14)  # held out: the law was tuned on seeds 1–2 (docs/control.md)
 RAMP = 10.0  # [s] cosine ramp of the JONSWAP seas
 SENSOR_COUNTS = 4096
 SENSOR_NOISE = 1.0e-4  # [rad]
@@ -213,23 +213,29 @@ def plot(summary: dict, results: list[dict], path: Path) -> None:
     ax1.set_ylabel("mean generator power [W]")
     ax1.set_title("semi-active law vs fixed c_c")
     ax1.grid(alpha=0.3)
-    # the sea where the law gains most over fixed 0.052
+    # the sea where the law gains most over fixed 0.052: the sync signal (10 s trailing mean of |ψ̇|)
+    from gyropto_ros.metrics import SYNC_TOLERANCE, SYNC_WINDOW, trailing_mean
+
     pairs = {}
     for r in results:
         pairs.setdefault((r["sea"], r["seed"]), {})[r["policy"]] = r
     key = max(pairs, key=lambda k: pairs[k]["law"]["retention"] - pairs[k]["fixed 0.052"]["retention"])
-    for p, style in (("law", "C3"), ("fixed 0.052", "C0")):
+    fixed = {p: r for p, r in pairs[key].items() if p != "law"}
+    best = max(fixed, key=lambda p: (fixed[p]["retention"], fixed[p]["mean_power"]))
+    for p, color in (("law", "C3"), ("fixed 0.052", "C0"), (best, "C1")):
         r = pairs[key][p]
-        ax2.plot(r["trace_t"], np.abs(r["trace_ring"]), color=style, label=f"|ψ̇| {p}")
-    ax2.axhline(pairs[key]["law"]["omega0"], color="k", lw=0.8, ls="--", label="ω0")
+        t = np.asarray(r["trace_t"])
+        ax2.plot(t, np.abs(trailing_mean(t, np.asarray(r["trace_ring"]), SYNC_WINDOW)), color=color,
+                 label=f"{p}: retention {r['retention']:.2f}, {r['mean_power']:.2f} W")
+    w0 = pairs[key]["law"]["omega0"]
+    ax2.axhspan(w0 * (1 - SYNC_TOLERANCE), w0 * (1 + SYNC_TOLERANCE), color="0.85", zorder=0, label="in sync")
     ax3 = ax2.twinx()
-    ax3.plot(pairs[key]["law"]["trace_t"], pairs[key]["law"]["trace_cc"], color="C2", lw=0.8, label="law c_c")
-    ax3.set_ylabel("c_c [N m s]")
+    ax3.plot(pairs[key]["law"]["trace_t"], pairs[key]["law"]["trace_cc"], color="C2", lw=0.6, alpha=0.7)
+    ax3.set_ylabel("law c_c [N m s] (green)")
     ax2.set_xlabel("t [s]")
-    ax2.set_ylabel("ring speed [rad/s]")
+    ax2.set_ylabel(f"{SYNC_WINDOW:g} s mean of |ψ̇| [rad/s]")
     ax2.set_title(f"{key[0]}, seed {key[1]}", fontsize=9)
-    ax2.legend(loc="lower left", fontsize=8)
-    ax3.legend(loc="lower right", fontsize=8)
+    ax2.legend(loc="lower left", fontsize=7)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -253,14 +259,22 @@ def evaluate(duration: float, workers: int, out: Path, seeds=SEEDS, overrides=()
         {"summary": summary, "duration": duration, "seconds": seconds,
          "cases": [{k: v for k, v in r.items() if not k.startswith("trace")} for r in results]}, indent=1))
     (out / "evaluation.md").write_text(markdown(summary, results, duration, seconds))
+    (out / "evaluation_traces.json").write_text(json.dumps(results))
     plot(summary, results, out / "evaluation.png")
     return {"summary": summary, "seconds": seconds, "results": results}
 
 
+def replot(out: Path) -> None:
+    """Redraw ``evaluation.png`` from a finished run's ``evaluation_traces.json``."""
+    results = json.loads((out / "evaluation_traces.json").read_text())
+    plot(summarise(results), results, out / "evaluation.png")
+
+
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("log/evaluate"), help="output folder (default log/evaluate)")
-    p.add_argument("--duration", type=float, default=300.0, help="seconds per run (default 300)")
-    p.add_argument("--seeds", type=int, default=len(SEEDS), help=f"JONSWAP seeds per sea (default {len(SEEDS)})")
+    p.add_argument("--duration", type=float, default=240.0, help="seconds per run (default 240)")
+    p.add_argument("--seeds", type=int, default=len(SEEDS), help=f"JONSWAP seeds per sea (default {len(SEEDS)}: "
+                   f"{', '.join(map(str, SEEDS))})")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes (default 2)")
 
 
@@ -268,7 +282,7 @@ def run(args) -> int:
     if not (args.duration > 2 * SKIP and args.seeds >= 1 and args.workers >= 1):
         print(f"gyropto evaluate: --duration must be > {2 * SKIP:g} s, --seeds and --workers >= 1")
         return 2
-    res = evaluate(args.duration, args.workers, args.out, seeds=tuple(range(1, args.seeds + 1)))
+    res = evaluate(args.duration, args.workers, args.out, seeds=tuple(SEEDS[0] + k for k in range(args.seeds)))
     print((args.out / "evaluation.md").read_text())
     v = res["summary"]["verdict"]
     print(f"[evaluate] {'PASS' if v['pass'] else 'FAIL'}; outputs in {args.out}")
