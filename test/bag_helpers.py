@@ -2,10 +2,40 @@
 
 from __future__ import annotations
 
+import random
 import time
 from pathlib import Path
 
-from ros_harness import interrupt, start
+from ros_harness import interrupt
+from ros_harness import start as _start
+
+# A DDS domain of this test process's own, above conftest's 1-100: other sessions' tests on the same
+# machine (a sim of theirs publishing /gyropto/joint_states) must not land in these bags.
+DOMAIN = random.SystemRandom().randint(150, 230)
+
+
+def start(name, *args, log_dir=None):
+    """ros_harness.start in this module's domain."""
+    return _start(name, *args, log_dir=log_dir, env={"ROS_DOMAIN_ID": str(DOMAIN)})
+
+
+def new_context():
+    import rclpy
+
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=DOMAIN)
+    return context
+
+
+def context_in_domain():
+    """An rclpy context in the bag tests' domain (a fixture: ``pytest.fixture(name=...)(context_in_domain)``)."""
+    import rclpy
+
+    context = new_context()
+    yield context
+    if context.ok():
+        rclpy.shutdown(context=context)
+
 
 RECORDED = ("joint_states", "generator/power", "coupling/cc_applied", "wave/description")
 

@@ -6,13 +6,14 @@ bag_play's handshake, gives the same cc_command sequence (to 1e-9 N m s; why not
 import time
 
 import pytest
-from bag_helpers import spin_until
-from ros_harness import interrupt, ros_arguments, start, wait_for_node
+from bag_helpers import context_in_domain, new_context, spin_until, start
+from ros_harness import interrupt, ros_arguments, wait_for_node
 
 from gyropto_ros.config import config_path
 from gyropto_ros.io import contract
 
 pytestmark = pytest.mark.ros
+_bag_context = pytest.fixture(name="bag_context")(context_in_domain)
 
 DURATION = 60.0  # s of sim time
 RATE = 200.0  # Hz
@@ -37,8 +38,7 @@ def live_run(tmp_path_factory):
 
     tmp = tmp_path_factory.mktemp("e2e")
     bag = tmp / "bag"
-    context = rclpy.Context()
-    rclpy.init(context=context)
+    context = new_context()
     observer = Node("e2e_observer", context=context)
     sim_time = {"use_sim_time": True}
     procs = {}
@@ -142,7 +142,7 @@ def replay_input(live_bag, path, answered):
     return path
 
 
-def test_replay_into_a_fresh_controller_gives_the_same_commands(live_run, ros_context, tmp_path):
+def test_replay_into_a_fresh_controller_gives_the_same_commands(live_run, bag_context, tmp_path):
     from rclpy.node import Node
 
     from gyropto_ros.io import bags
@@ -153,7 +153,7 @@ def test_replay_into_a_fresh_controller_gives_the_same_commands(live_run, ros_co
     # live run's business (a best-effort subscriber on a loaded machine), not the replay's
     assert len(live) >= 0.5 * DURATION * RATE, len(live)
     source = replay_input(bag, tmp_path / "input", answered)
-    node = Node("replay_observer", context=ros_context)
+    node = Node("replay_observer", context=bag_context)
     # offline replay is not real time: the watchdog (wall clock) must not step in while the player reads
     controller = start("controller_node", *ros_arguments({"watchdog_timeout": 3600.0, "time_jump_forward": 3601.0},
                                                          [config_path("controller.yaml")]), log_dir=tmp_path)

@@ -2,10 +2,11 @@
 
 import pytest
 import yaml
-from bag_helpers import RECORDED, record_contract_bag, spin_until
-from ros_harness import interrupt, start
+from bag_helpers import RECORDED, context_in_domain, new_context, record_contract_bag, spin_until, start
+from ros_harness import interrupt
 
 pytestmark = pytest.mark.ros
+_bag_context = pytest.fixture(name="bag_context")(context_in_domain)
 
 DURATION = 3.0  # s at 200 Hz: 600 messages per measurement topic
 
@@ -17,8 +18,7 @@ def recorded(tmp_path_factory):
     from rclpy.node import Node
 
     tmp = tmp_path_factory.mktemp("rec")
-    context = rclpy.Context()
-    rclpy.init(context=context)
+    context = new_context()
     node = Node("bag_test_publisher", context=context)
     try:
         pub, code, reported, log = record_contract_bag(node, tmp / "bag", tmp, duration=DURATION)
@@ -109,14 +109,14 @@ def test_recorded_topics_follow_the_topics_parameter(recorded):
     assert set(info.topics) == {contract.absolute(t) for t in RECORDED}
 
 
-def test_default_topics_are_the_gyropto_namespace_diagnostics_and_clock(ros_context, tmp_path):
+def test_default_topics_are_the_gyropto_namespace_diagnostics_and_clock(bag_context, tmp_path):
     from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.node import Node
     from std_msgs.msg import Float64
 
     from gyropto_ros.io import bags, contract
 
-    node = Node("default_topics_publisher", context=ros_context)
+    node = Node("default_topics_publisher", context=bag_context)
     pubs = {
         "/gyropto/generator/power": node.create_publisher(Float64, "/gyropto/generator/power",
                                                           contract.MEASUREMENT_PUBLISH),
