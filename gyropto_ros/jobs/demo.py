@@ -54,7 +54,7 @@ def run(args) -> int:
 
     out = args.out or Path("out") / datetime.now(timezone.utc).strftime("demo-%Y%m%d-%H%M%S")
     if args.isolate:
-        os.environ["ROS_DOMAIN_ID"] = str(random.randint(1, 100))
+        os.environ["ROS_DOMAIN_ID"] = str(random.randint(1, 230))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     limit = args.timeout if args.timeout is not None else 120.0 + 2.0 * args.duration
     print(f"gyropto demo: {args.preset} (seed {args.seed}), {args.dof}-DOF, {args.duration:g} s of sim time, "
