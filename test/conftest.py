@@ -9,7 +9,7 @@ import pytest
 
 # Before anything imports rclpy: this run's processes see only each other.
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 230)))
+os.environ["ROS_DOMAIN_ID"] = str(random.SystemRandom().randint(1, 230))
 os.environ.setdefault("PYTHONUNBUFFERED", "1")
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
