@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import random
 import time
 from pathlib import Path
@@ -9,9 +10,9 @@ from pathlib import Path
 from ros_harness import interrupt
 from ros_harness import start as _start
 
-# A DDS domain of this test process's own, above conftest's 1-100: other sessions' tests on the same
-# machine (a sim of theirs publishing /gyropto/joint_states) must not land in these bags.
-DOMAIN = random.SystemRandom().randint(150, 230)
+# A DDS domain of the bag tests' own, not the one conftest gave this run: a node left over by another
+# test of the run (a sim still publishing /gyropto/joint_states) must not land in these bags.
+DOMAIN = random.SystemRandom().choice([d for d in range(1, 231) if str(d) != os.environ.get("ROS_DOMAIN_ID")])
 
 
 def start(name, *args, log_dir=None):
