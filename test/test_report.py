@@ -82,6 +82,27 @@ def test_run_record_rejects_mismatched_or_backward_arrays():
         known_run(omega0=-1.0)
 
 
+def test_applied_lagging_the_command_by_one_sample_is_not_clamping():
+    t = np.arange(0, 10, 0.005)
+    cmd = 0.01 + 0.001 * (np.arange(t.size) % 7)  # 0.010 ... 0.016, a new value every sample
+    lagging = np.concatenate(([cmd[0]], cmd[:-1]))
+    s = summarize(known_run(n_seconds=10, cc_command=cmd, cc_applied=lagging))
+    assert s["cc_clamped_fraction"] == pytest.approx(0.0, abs=1e-12)
+    clamped = summarize(known_run(n_seconds=10, cc_command=cmd, cc_applied=np.minimum(lagging, 0.013)))
+    # clamped where the lagging value exceeds 0.013, unless this sample's command happens to be 0.013
+    expected = np.mean((lagging > 0.013 + 1e-9) & (np.abs(cmd - 0.013) > 1e-9))
+    assert expected == pytest.approx(3 / 7, abs=0.01)  # 0.014, 0.015, 0.016 of each 7
+    assert clamped["cc_clamped_fraction"] == pytest.approx(expected, abs=1e-12)
+
+
+def test_table_columns_line_up_with_combining_marks():
+    lines = format_summary(summarize(known_run())).splitlines()[2:]
+    import unicodedata
+
+    ends = {sum(not unicodedata.combining(c) for c in line) for line in lines}
+    assert len(ends) == 1, lines
+
+
 def test_table_shows_every_quantity_with_its_unit():
     table = format_summary(summarize(known_run(), wall_time=10.0))
     for text in ("mean generator power [W]", "100", "power CoV", "0.071", "sync retention", "100.0%",

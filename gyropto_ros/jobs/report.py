@@ -10,6 +10,7 @@ draws PNGs with matplotlib's Agg backend. This module needs neither ROS nor a di
 from __future__ import annotations
 
 import math
+import unicodedata
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -84,7 +85,8 @@ def summarize(record: RunRecord, wall_time: float | None = None, after: float = 
     duration [s], samples, mean_power [W] (time-weighted), power_cov (std/|mean|), sync_retention
     (fraction of time in sync, ``metrics.sync_retention``; None without ω0), loss_of_sync_time [s from
     the start] (None if never lost), cc_command_* and cc_applied_* mean/std/min/max [N m s],
-    cc_clamped_fraction (samples where applied ≠ command by more than 1e-9 relative), slip_rmse
+    cc_clamped_fraction (samples where the applied c_c differs, by more than 1e-9 relative, from both
+    that sample's command and the previous one: the applied value may lag by a period), slip_rmse
     [rad/s] of the estimate against the truth (None without both), wall_time [s] and
     real_time_factor (run duration / wall time) when ``wall_time`` is given.
     """
@@ -119,8 +121,12 @@ def summarize(record: RunRecord, wall_time: float | None = None, after: float = 
             out[f"{name}_{key}"] = value
     cmd, app = record.cc_command[keep], record.cc_applied[keep]
     both = np.isfinite(cmd) & np.isfinite(app)
-    clamped = np.abs(app[both] - cmd[both]) > 1e-9 * np.maximum(1.0, np.abs(cmd[both]))
-    out["cc_clamped_fraction"] = float(np.mean(clamped)) if both.any() else float("nan")
+    # the applied value lags the command by up to one period (lockstep: the reply to period k is applied
+    # in period k + 1): clamped = differs from both the same sample's command and the previous one
+    prev = np.concatenate(([np.nan], cmd[:-1]))
+    tol = 1e-9 * np.maximum(1.0, np.abs(cmd))
+    clamped = (np.abs(app - cmd) > tol) & ~(np.abs(app - prev) <= tol)
+    out["cc_clamped_fraction"] = float(np.mean(clamped[both])) if both.any() else float("nan")
     if record.slip_estimate is not None and record.slip_true is not None:
         err = (record.slip_estimate - record.slip_true)[keep]
         err = err[np.isfinite(err)]
@@ -170,11 +176,16 @@ def format_summary(summary: dict) -> str:
     """A two-column text table of ``summarize``'s numbers (— where a quantity is not available)."""
     rows = [(label + (f" [{unit}]" if unit else ""), _fmt(summary.get(key), fmt))
             for key, label, unit, fmt in _ROWS if key in summary]
-    width = max(len(r[0]) for r in rows)
+    width = max(_width(r[0]) for r in rows)
     title = f"run summary{': ' + summary['source'] if summary.get('source') else ''}"
     lines = [title, "-" * max(len(title), width + 14)]
-    lines += [f"{label:<{width}}  {value:>12}" for label, value in rows]
+    lines += [f"{label}{' ' * (width - _width(label))}  {value:>12}" for label, value in rows]
     return "\n".join(lines)
+
+
+def _width(text: str) -> int:
+    """Columns on a terminal: combining marks (the dot of ψ̇) take none."""
+    return sum(not unicodedata.combining(c) for c in text)
 
 
 def write_plots(record: RunRecord, out_dir: str | Path) -> list[Path]:
