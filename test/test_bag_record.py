@@ -146,3 +146,40 @@ def test_default_topics_are_the_gyropto_namespace_diagnostics_and_clock(bag_cont
     assert counts.get("/gyropto/generator/power") == 20 and counts.get("/gyropto/some/new/topic") == 20
     assert counts.get("/diagnostics", 0) >= 20  # ours, plus the recorder's own counts
     assert "/elsewhere/power" not in counts
+
+
+def test_with_use_sim_time_the_stamps_are_clock_time(bag_context, tmp_path):
+    from rclpy.node import Node
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import Float64
+
+    from gyropto_ros.io import bags, contract
+
+    node = Node("sim_time_publisher", context=bag_context)
+    clock = node.create_publisher(Clock, contract.CLOCK, contract.CLOCK_QOS)
+    power = node.create_publisher(Float64, contract.absolute(contract.GENERATOR_POWER), contract.MEASUREMENT_PUBLISH)
+    bag = tmp_path / "bag"
+    proc = start("bag_record", "--ros-args", "-p", f"output:={bag}", "-p", "use_sim_time:=true",
+                 "-p", "topics:=[generator/power]", log_dir=tmp_path)
+    sim_t = 1000  # s
+    try:
+        assert spin_until(node, lambda: power.get_subscription_count() > 0 and clock.get_subscription_count() > 0,
+                          20.0)
+        for k in range(10):
+            msg = Clock()
+            msg.clock.sec = sim_t + k
+            clock.publish(msg)
+            spin_until(node, lambda: False, 0.1)  # /clock reaches the recorder first
+            power.publish(Float64(data=float(k)))
+            spin_until(node, lambda: False, 0.05)
+        spin_until(node, lambda: False, 0.5)
+        code, _ = interrupt(proc, timeout=10.0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        node.destroy_node()
+    assert code == 0
+    stamps = [s for _, _, s, _ in bags.read_messages(bag)]
+    assert len(stamps) == 10
+    # each message stamped with the /clock time sent just before it (not the wall clock, ~1.8e18 ns)
+    assert [round(s * 1e-9) for s in stamps] == [sim_t + k for k in range(10)]

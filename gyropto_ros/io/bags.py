@@ -256,6 +256,8 @@ class BagWriter:
             raise BagError(f"bag {self.path}: exists already; not overwriting it (choose another output)")
         try:
             self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
+            # a map, never null: rosbag2's reader expects custom_data to be one
+            self._writer.set_custom_data("writer", "gyropto_ros.io.bags (rosbags)")
             self._writer.open()
         except (WriterError, OSError) as exc:
             raise BagError(f"bag {self.path}: cannot create it ({_one_line(exc)})") from None
