@@ -183,3 +183,39 @@ def test_with_use_sim_time_the_stamps_are_clock_time(bag_context, tmp_path):
     assert len(stamps) == 10
     # each message stamped with the /clock time sent just before it (not the wall clock, ~1.8e18 ns)
     assert [round(s * 1e-9) for s in stamps] == [sim_t + k for k in range(10)]
+
+
+def test_best_effort_rig_driver_on_a_contract_topic_is_recorded(bag_context, tmp_path):
+    """The contract topics are subscribed RELIABLE up front, which a best-effort publisher does not
+    match: the recorder sees the weaker offer and subscribes again to match it."""
+    from rclpy.node import Node
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from rosbags.interfaces import QosReliability
+    from sensor_msgs.msg import JointState
+
+    from gyropto_ros.io import bags, contract
+
+    node = Node("rig_driver", context=bag_context)
+    topic = contract.absolute(contract.JOINT_STATES)
+    pub = node.create_publisher(JointState, topic, QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    bag = tmp_path / "bag"
+    proc = start("bag_record", "--ros-args", "-p", f"output:={bag}", "-p", "topics:=[joint_states]",
+                 log_dir=tmp_path)
+    try:
+        assert spin_until(node, lambda: pub.get_subscription_count() > 0, 20.0), \
+            (tmp_path / "bag_record.log").read_text()
+        spin_until(node, lambda: False, 0.3)
+        for k in range(100):
+            pub.publish(JointState(name=list(contract.JOINT_NAMES), position=[float(k)] * 5))
+            spin_until(node, lambda: False, 0.01)
+        spin_until(node, lambda: False, 0.5)
+        code, _ = interrupt(proc, timeout=10.0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        node.destroy_node()
+    assert code == 0
+    info = bags.bag_info(bag).topics[topic]
+    assert info.count >= 98, info.count  # best effort on localhost at 100 Hz: next to nothing lost
+    assert info.offered_qos[0].reliability == QosReliability.BEST_EFFORT
+    assert "subscribing again" in (tmp_path / "bag_record.log").read_text()
