@@ -61,8 +61,9 @@ def bench(duration: float) -> dict:
         cc = ctrl.on_measurement(t[k], z[k], cc).coupling_cc
         times[k] = (time.perf_counter_ns() - t0) * 1e-3
         changed[k] = cc != before
-    steady = times[len(t) // 10:]  # skip the first 10 % (start-up, import warm-up)
-    miss = times[changed]
+    warm = len(t) // 10  # skip the first 10 % (start-up, import warm-up)
+    steady = times[warm:]
+    miss = times[warm:][changed[warm:]]
     return {
         "what": "controller compute per measurement (Controller.on_measurement)",
         "measurements": int(len(t)),
@@ -70,7 +71,8 @@ def bench(duration: float) -> dict:
         "p99_us": float(np.percentile(steady, 99)),
         "max_us": float(steady.max()),
         "p99_us_cc_changed": float(np.percentile(miss, 99)) if miss.size else float("nan"),
-        "fraction_cc_changed": float(changed.mean()),
+        "fraction_cc_changed": float(changed[warm:].mean()),
+        "load_average_1min": os.getloadavg()[0],
         "goal_p99_us": GOAL_P99_US,
         "meets_goal": bool(np.percentile(steady, 99) <= GOAL_P99_US),
         "python": platform.python_version(),

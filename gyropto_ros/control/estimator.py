@@ -32,11 +32,26 @@ SPIN_ANGLE, SPIN_SPEED, SPIN_ACCEL, FLY_ANGLE, FLY_SPEED = range(N_STATES)
 AMBIGUOUS_ANGLE_STD = math.pi / 3  # [rad] beyond this a wrapped innovation may pick the wrong turn
 _H = np.array([[1.0, 0, 0, 0, 0], [0, 0, 0, 1.0, 0]])
 _EYE = np.eye(2 * N_STATES)
+_TWO_PI = 2.0 * math.pi
+DT_RESOLUTION = 1e-6  # [s] sample intervals are discretised to the microsecond (see transition)
+CACHE_SIZE = 256  # recent (dt, c_c) discretisations kept
 
 
 def wrap(angle):
     """Angle(s) wrapped to [−π, π) [rad]."""
     return (np.asarray(angle) + math.pi) % (2.0 * math.pi) - math.pi
+
+
+def _inv2(s: np.ndarray) -> np.ndarray:
+    """Inverse of a 2×2 matrix (the innovation covariance)."""
+    a, b, c, d = s[0, 0], s[0, 1], s[1, 0], s[1, 1]
+    det = a * d - b * c
+    return np.array([[d, -b], [-c, a]]) / det
+
+
+def _wrap1(angle: float) -> float:
+    """One angle wrapped to [−π, π) [rad] (scalar fast path of ``wrap``)."""
+    return (angle + math.pi) % _TWO_PI - math.pi
 
 
 def _expm(m: np.ndarray, norm: float) -> np.ndarray:
@@ -80,10 +95,10 @@ class SlipEstimator:
     def __init__(self, config: ControllerConfig):
         self.kf = KalmanFilter(dim_x=N_STATES, dim_z=2)
         self.kf.H = _H.copy()
+        self.kf.inv = _inv2  # S is 2×2: the closed form is 5× cheaper than numpy.linalg.inv
         self.configure(config)
         self.stamp: float | None = None
         self.nis: float = float("nan")
-        self._cache = None
 
     def configure(self, config: ControllerConfig) -> None:
         """Take new noise and rig parameters; the state is kept."""
@@ -91,7 +106,7 @@ class SlipEstimator:
         q = 2.0 * math.pi / config.counts_per_rev
         r = q * q / 12.0 + config.encoder_noise**2
         self.kf.R = np.diag([r, r])
-        self._cache_key = None
+        self._cache = {}
         self._parts = None
 
     @property
@@ -131,10 +146,17 @@ class SlipEstimator:
 
     def transition(self, dt: float, coupling_cc: float) -> tuple[np.ndarray, np.ndarray]:
         """Exact discretisation (F, Q) over ``dt`` [s] with the applied ``coupling_cc`` [N m s] (Van Loan).
-        The last result is reused while dt and c_c stay the same (the usual case at a fixed rate)."""
-        key = (dt, coupling_cc)
-        if key == self._cache_key:
-            return self._cache
+
+        ``dt`` is taken to the microsecond (``DT_RESOLUTION``; at 70 rad/s that moves a prediction by
+        < 4e-5 rad, a tenth of the encoder's quantisation noise) so that a fixed-rate stream — whose
+        stamp differences wobble in the last float digits — and a jittery rig both hit the cache of
+        recent (dt, c_c) pairs (``CACHE_SIZE``)."""
+        steps = round(dt / DT_RESOLUTION)
+        key = (steps, coupling_cc)
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        dt = steps * DT_RESOLUTION
         if self._parts is None:
             self._parts = self._van_loan_parts()
         base, per_cc = self._parts
@@ -145,7 +167,9 @@ class SlipEstimator:
         f = e[N_STATES:, N_STATES:].T
         qd = f @ e[:N_STATES, N_STATES:]
         qd = 0.5 * (qd + qd.T)
-        self._cache_key, self._cache = key, (f, qd)
+        if len(self._cache) >= CACHE_SIZE:
+            self._cache.pop(next(iter(self._cache)))  # the oldest entry
+        self._cache[key] = (f, qd)
         return f, qd
 
     def step(self, stamp: float, spin_axis: float, flywheel: float, coupling_cc: float) -> str | None:
@@ -163,15 +187,16 @@ class SlipEstimator:
         if max(kf.P[SPIN_ANGLE, SPIN_ANGLE], kf.P[FLY_ANGLE, FLY_ANGLE]) > AMBIGUOUS_ANGLE_STD**2:
             self._initialise(stamp, spin_axis, flywheel)
             return "angle ambiguous after a gap"
-        hx = np.array([kf.x[SPIN_ANGLE, 0], kf.x[FLY_ANGLE, 0]])
-        innovation = wrap(np.array([spin_axis, flywheel]) - hx)
-        kf.update((hx + innovation).reshape(2, 1))
+        h_spin, h_fly = float(kf.x[SPIN_ANGLE, 0]), float(kf.x[FLY_ANGLE, 0])
+        # the measurement moved to the turn nearest the prediction: a wrapped innovation
+        z = np.array([[h_spin + _wrap1(spin_axis - h_spin)], [h_fly + _wrap1(flywheel - h_fly)]])
+        kf.update(z)
         y = kf.y[:, 0]
         self.nis = float(y @ kf.SI @ y)
-        kf.x[SPIN_ANGLE, 0] = wrap(kf.x[SPIN_ANGLE, 0])
-        kf.x[FLY_ANGLE, 0] = wrap(kf.x[FLY_ANGLE, 0])
+        kf.x[SPIN_ANGLE, 0] = _wrap1(float(kf.x[SPIN_ANGLE, 0]))
+        kf.x[FLY_ANGLE, 0] = _wrap1(float(kf.x[FLY_ANGLE, 0]))
         self.stamp = stamp
-        if not (np.all(np.isfinite(kf.x)) and np.all(np.isfinite(kf.P))):
+        if not math.isfinite(float(kf.x.sum()) + float(kf.P.sum())):  # NaN/Inf anywhere propagates
             self._initialise(stamp, spin_axis, flywheel)
             return "filter diverged"
         return None
