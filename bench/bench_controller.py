@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
 """Compute time of the pure controller per measurement (``Controller.on_measurement``), one core.
 
-The stream is the 4-DOF model in the seed's two-harmonic sea at 200 Hz (``--duration`` s), its encoder
-angles through the simulator's sensor model (4096 counts/rev + 1e-4 rad noise), and the controller in the
-loop (its command is the next sample's ``cc_applied``, so the law's ramps make the estimator's
-discretisation cache miss as it does live). Each call is timed with ``perf_counter_ns``; reported: p50,
+The stream is the 4-DOF model in a JONSWAP sea (Hs 0.5 m, Tp 1.8 s, γ 3.3, seed 11: one of the evaluation's
+seas, where the law moves c_c) run at fixed c_c = 0.01 (it keeps sync there), 200 Hz for ``--duration`` s,
+its encoder angles through the simulator's sensor model (4096 counts/rev + 1e-4 rad noise); the controller's
+command is fed back as the next sample's ``cc_applied``, so the law's moves make the estimator's
+discretisation cache miss as they do live. Each call is timed with ``perf_counter_ns``; reported: p50,
 p99, max [µs], and the p99 of the calls whose c_c changed (cache misses). Goal: p99 ≤ 200 µs.
 
 Prints one JSON line, then a table. ``--duration 2`` is a quick smoke run.
@@ -34,15 +35,15 @@ GOAL_P99_US = 200.0
 def measurement_stream(duration: float):
     from gyropto_ros.model import GyroptoModel, SpectralExcitation, load_device, load_hydrodynamics, simulate
     from gyropto_ros.model.sensors import SensorConfig, SensorModel
-    from gyropto_ros.waves import load_sea_state
+    from gyropto_ros.waves import jonswap
 
     device = load_device()
     hydro = load_hydrodynamics(device)
     model = GyroptoModel(device, hydro, dof=4)
-    sea = load_sea_state("two_harmonic")
+    sea = jonswap(0.5, 1.8, 3.3, 11, ramp_duration=10.0)
     excitation = SpectralExcitation(hydro, sea).tabulate(0.0, duration + 1.0, 0.01)
     x0 = model.initial_state(ring=3.5, ring_speed=-sea.peak_frequency)
-    r = simulate(model, excitation, duration, 0.005, coupling_cc=0.052, x0=x0)
+    r = simulate(model, excitation, duration, 0.005, coupling_cc=0.01, x0=x0)
     sensors = SensorModel(SensorConfig((4096,) * 5, (1e-4,) * 5, (0.0,) * 5, 1))
     return r.t, np.array([sensors.measure(p, v)[0] for p, v in zip(r.positions, r.velocities, strict=True)])
 

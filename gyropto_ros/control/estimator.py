@@ -34,7 +34,8 @@ _H = np.array([[1.0, 0, 0, 0, 0], [0, 0, 0, 1.0, 0]])
 _EYE = np.eye(2 * N_STATES)
 _TWO_PI = 2.0 * math.pi
 DT_RESOLUTION = 1e-6  # [s] sample intervals are discretised to the microsecond (see transition)
-CACHE_SIZE = 256  # recent (dt, c_c) discretisations kept
+CC_RESOLUTION = 1e-4  # [N m s] c_c resolution of the discretisation (see transition)
+CACHE_SIZE = 1024  # recent (dt, c_c) discretisations kept
 
 
 def wrap(angle):
@@ -148,15 +149,17 @@ class SlipEstimator:
         """Exact discretisation (F, Q) over ``dt`` [s] with the applied ``coupling_cc`` [N m s] (Van Loan).
 
         ``dt`` is taken to the microsecond (``DT_RESOLUTION``; at 70 rad/s that moves a prediction by
-        < 4e-5 rad, a tenth of the encoder's quantisation noise) so that a fixed-rate stream — whose
-        stamp differences wobble in the last float digits — and a jittery rig both hit the cache of
-        recent (dt, c_c) pairs (``CACHE_SIZE``)."""
+        < 4e-5 rad, a tenth of the encoder's quantisation noise) and ``coupling_cc`` to 1e-4 N m s
+        (``CC_RESOLUTION``; the flywheel torque then errs by < 5e-5·|slip| N m, ~1e-4 of the process noise
+        per sample) so that a fixed-rate stream — whose stamp differences wobble in the last float digits —,
+        a jittery rig and a moving c_c all hit the cache of recent (dt, c_c) pairs (``CACHE_SIZE``)."""
         steps = round(dt / DT_RESOLUTION)
-        key = (steps, coupling_cc)
+        cc_steps = round(coupling_cc / CC_RESOLUTION)
+        key = (steps, cc_steps)
         hit = self._cache.get(key)
         if hit is not None:
             return hit
-        dt = steps * DT_RESOLUTION
+        dt, coupling_cc = steps * DT_RESOLUTION, cc_steps * CC_RESOLUTION
         if self._parts is None:
             self._parts = self._van_loan_parts()
         base, per_cc = self._parts
