@@ -13,7 +13,9 @@ Parameters:
   subscriber (0: do not wait); then ``delay`` [s] more, so the subscribers' side of discovery settles
   too (without it the first reliable samples arrive in a late burst).
 - ``handshake_topic``, ``handshake_reply``, ``handshake_timeout`` [s]: lockstep replay; after each message
-  on ``handshake_topic`` wait for one message on ``handshake_reply`` (a controller's command).
+  on ``handshake_topic`` (its name in the bag, before remapping) wait for one message on
+  ``handshake_reply`` (a controller's command). Any message on the reply topic counts, so the replying
+  node must not publish on its own meanwhile (a controller's watchdog: give it a long timeout).
   ``handshake_output``: a bag folder to record every reply in (the player's reliable reader sees each
   one; a command publisher of depth 1 may overwrite replies before a slower third reader takes them).
 Exits 0 when the bag is played; an unreadable bag is a one-line error and exit code ≠ 0.
