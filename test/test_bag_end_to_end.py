@@ -179,7 +179,7 @@ def test_replay_into_a_fresh_controller_gives_the_same_commands(live_run, bag_co
     # Not bit for bit: the controller takes the newest cc_applied when a joint_states arrives, and whether
     # period k's cc_applied (published just before its joint_states) is taken first depends on the order
     # the executor serves two ready subscriptions, live as in the replay. Taking period k − 1's instead moves
-    # the estimate by ~1e-11; measured over three runs: at most 7e-12 N m s, on 3-33 % of the commands
+    # the estimate by ~1e-11; measured over four runs: at most 8e-12 N m s, on 3-33 % of the commands
     # (their range 0.007-0.052). Bit-exact replay needs the controller to pair cc_applied with its period.
     diff = [abs(a - b) for a, b in zip(live, replayed, strict=True)]
     worst = max(range(len(diff)), key=diff.__getitem__)
