@@ -17,6 +17,7 @@ import time
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -30,6 +31,7 @@ from gyropto_ros.model.sim_core import NODE_KEY, SimConfig, build_core, paramete
 BUSY_WAIT = 3e-4  # s: real time spins the last bit before a deadline instead of sleeping through it
 FIRST_WAVE_CLOCK_PERIOD = 0.5  # s wall: /clock is re-sent while waiting for the first η sample
 FLUSH = 0.3  # s wall: spin before exiting at the end of `duration`, so reliable messages get out
+ACK_TIMEOUT = 10.0  # s wall: at most this long for reliable subscribers to acknowledge everything
 LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
 
 
@@ -149,7 +151,17 @@ class SimNode(Node):
         self._spin_until(lambda: False, FLUSH / 2)  # late replies are counted in the last diagnostics
         self.publish_diagnostics()
         self._spin_until(lambda: False, FLUSH / 2)
+        self.wait_until_delivered()
         self.get_logger().info(f"duration {self.config.duration:g} s reached: done")
+
+    def wait_until_delivered(self, timeout: float = ACK_TIMEOUT) -> None:
+        """Before exiting: every reliable subscriber (a recorder that fell behind) has acknowledged every
+        message, or ``timeout`` [s wall] passed (said in the log)."""
+        deadline = time.monotonic() + timeout
+        for pub in self.publishers:
+            remaining = max(0.0, deadline - time.monotonic())
+            if not pub.wait_for_all_acked(Duration(seconds=remaining)):
+                self.get_logger().warn(f"{pub.topic_name}: not every message acknowledged within {timeout:g} s")
 
     def _run_lockstep(self) -> None:
         core, cfg = self.core, self.config

@@ -20,8 +20,10 @@ from gyropto_ros.io import contract
 from gyropto_ros.io.processes import interrupt, ros_arguments, start, wait_for_node
 
 PARAMETER_FILES = {"controller_node": "controller.yaml", "wave_node": "wave.yaml", "sim_node": "sim.yaml"}
-# start order: the recorder first (it takes every topic from the start), the sim last (it owns the clock)
-ORDER = ("bag_record", "controller_node", "wave_node", "sim_node")
+# Start order for a lossless recording: the recorder, the controller, then the sim, which waits for the first
+# η sample re-sending /clock; once the recorder has that /clock it has discovered the sim's writers, and the
+# wave node (whose stream starts the sim) comes last.
+ORDER = ("bag_record", "controller_node", "sim_node", "wave_node")
 
 
 class ClosedLoopError(RuntimeError):
@@ -39,6 +41,7 @@ class ClosedLoop:
                  record: bool = True, overrides: Mapping[str, Mapping[str, object]] | None = None,
                  nodes: tuple[str, ...] = ORDER):
         import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.node import Node
         from rosgraph_msgs.msg import Clock
 
@@ -65,6 +68,9 @@ class ClosedLoop:
         rclpy.init(context=self._context)
         self._observer = Node("gyropto_closed_loop", context=self._context)
         self._observer.create_subscription(Clock, contract.CLOCK, self._on_clock, contract.CLOCK_QOS)
+        self.recorded_clock = 0  # /clock messages in the bag so far (the recorder's diagnostics)
+        self._observer.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diagnostics,
+                                           contract.DIAGNOSTICS_QOS)
         from rclpy.executors import SingleThreadedExecutor
 
         self._executor = SingleThreadedExecutor(context=self._context)
@@ -73,11 +79,31 @@ class ClosedLoop:
     def _on_clock(self, msg) -> None:
         self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
 
+    def _on_diagnostics(self, msg) -> None:
+        for s in msg.status:
+            if s.name == "bag_record":
+                for kv in s.values:
+                    if kv.key == contract.CLOCK:
+                        self.recorded_clock = int(kv.value)
+
     # ---- processes -----------------------------------------------------------------------------------
-    def start(self) -> ClosedLoop:
+    def start(self, wall_timeout: float = 60.0) -> ClosedLoop:
         for name in self.nodes:
+            if name == "wave_node" and "sim_node" in self.procs:
+                self._wait_until_the_recorder_has_the_sim(wall_timeout)
             self.start_node(name)
         return self
+
+    def _wait_until_the_recorder_has_the_sim(self, wall_timeout: float) -> None:
+        deadline = time.monotonic() + wall_timeout
+        while "bag_record" in self.procs and self.recorded_clock == 0:
+            if time.monotonic() > deadline:
+                raise ClosedLoopError(f"bag_record never recorded the sim's /clock: see {self.log('bag_record')}")
+            self.check_alive()
+            self.spin(0.1)
+        settle = time.monotonic() + 0.5  # the sim's other endpoints, discovered in the same exchange
+        while time.monotonic() < settle:
+            self.spin(0.05)
 
     def start_node(self, name: str, wait: bool = True) -> subprocess.Popen:
         files = [config_path(PARAMETER_FILES[name])] if name in PARAMETER_FILES else []

@@ -60,8 +60,9 @@ def absolute(topic: str) -> str:
 
 # QoS (why: docs/interfaces.md). Measurements are offered RELIABLE and taken BEST_EFFORT, so a
 # best-effort subscriber matches both a reliable simulator and a best-effort rig driver.
+# Publisher depth 1000 (5 s at 200 Hz): a recorder that stalls for a moment loses nothing.
 MEASUREMENT_PUBLISH = QoSProfile(
-    depth=50, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+    depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
     durability=DurabilityPolicy.VOLATILE)
 MEASUREMENT_SUBSCRIBE = QoSProfile(
     depth=50, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST,
