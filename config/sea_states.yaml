@@ -38,6 +38,17 @@ sea_states:
     seed: 1
     ramp_duration: 10.0
 
+  # The design sea of the main job (`gyropto demo`): strong enough that the calibrated placeholder device
+  # synchronises (PHYSICS §6 lock condition N c_g ≤ Jp ω0 Φc; the lab seas above are too weak for it, see
+  # docs/control.md §5). Hs is large for a 0.5 m float: a PLACEHOLDER until rig data sets the scale.
+  jonswap_design:
+    kind: jonswap
+    hs: 0.50
+    tp: 2.0
+    gamma: 3.3
+    seed: 1
+    ramp_duration: 10.0
+
   jonswap_small:
     kind: jonswap
     hs: 0.05

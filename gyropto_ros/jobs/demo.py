@@ -18,7 +18,8 @@ from pathlib import Path
 
 
 def add_arguments(p):
-    p.add_argument("--preset", default="jonswap_default", help="sea state of config/sea_states.yaml")
+    p.add_argument("--preset", default="jonswap_design",
+                   help="sea state of config/sea_states.yaml (default: the design JONSWAP sea)")
     p.add_argument("--seed", type=int, default=-1, help="random-phase seed of an irregular sea (-1: the preset's)")
     p.add_argument("--duration", type=float, default=300.0, help="sim time to run [s]")
     p.add_argument("--dof", type=int, choices=(3, 4), default=4, help="3-DOF (rigid) or 4-DOF (coupling)")
