@@ -19,16 +19,21 @@ def test_every_preset_loads_and_the_default_is_a_lab_jonswap_sea():
     assert (default["kind"], default["hs"], default["tp"], default["gamma"]) == ("jonswap", 0.1, 2.0, 3.3)
 
 
+DESIGN_SEAS = ("jonswap_design",)  # the main job's sea: strong enough to synchronise the placeholder device
+
+
 def test_spectral_presets_are_lab_scale_with_at_least_200_components():
     spectral = [load_sea_state(n) for n in sea_state_names()]
     spectral = [s for s in spectral if s.info["kind"] in ("jonswap", "pierson_moskowitz")]
-    assert sum(s.info["kind"] == "jonswap" for s in spectral) >= 5
-    for sea in spectral:
+    lab = [s for s in spectral if s.name not in DESIGN_SEAS]
+    assert sum(s.info["kind"] == "jonswap" for s in lab) >= 5
+    for sea in lab:
         info = sea.info
         assert 0.05 <= info["hs"] <= 0.2 and 1.6 <= info["tp"] <= 2.5 and 1.0 <= info["gamma"] <= 3.3, sea.name
+    for sea in spectral:
         assert sea.n_components >= 200
-        assert sea.significant_height() == pytest.approx(info["hs"], rel=0.01)
-        assert sea.peak_frequency == 2 * math.pi / info["tp"]
+        assert sea.significant_height() == pytest.approx(sea.info["hs"], rel=0.01)
+        assert sea.peak_frequency == 2 * math.pi / sea.info["tp"]
 
 
 def test_harmonic_seed_is_the_papers_regular_wave():
