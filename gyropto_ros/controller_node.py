@@ -8,8 +8,10 @@ the law: docs/control.md.
 - ``joint_states`` callback: one measurement → ``Controller.on_measurement`` → exactly one command on
   ``coupling/cc_command`` (std_msgs/Float64, or Float64MultiArray for ros2_control) and one estimate.
   Rejected measurements are answered too (the held command), so replies pair with measurements in order.
-- A low-rate timer on the steady clock runs the watchdog (stale → safe c_c at once, said on /diagnostics)
-  and publishes /diagnostics once a second (and at once on every event).
+- A low-rate timer on the node's clock runs the watchdog (stale → safe c_c at once, said on /diagnostics)
+  and publishes /diagnostics once a second (and at once on every event). The node's clock is the wall
+  clock on a rig and sim time with ``use_sim_time``: a lockstep simulator that pauses between periods
+  (waiting for this very command) then never looks stale, so repeated runs stay deterministic.
 - Lifecycle: configure builds the controller, activate starts answering; deactivate publishes the safe c_c.
   ``autostart`` (default true) configures and activates at start-up so that ``ros2 run`` alone works.
 - Core parameters can be changed at run time; each change is validated (ControllerConfig) and rejected
@@ -18,6 +20,7 @@ the law: docs/control.md.
 
 from __future__ import annotations
 
+import gc
 import importlib
 import math
 
@@ -67,7 +70,7 @@ class ControllerNode(LifecycleNode):
         _validate_node_parameters(self.params, self.where)
         self.config = ControllerConfig.from_mapping(self.params, f"parameters of {self.get_fully_qualified_name()}")
         self.joint_names = list(self.params["joint_names"])
-        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)  # for the diagnostics period only
         self.controller: Controller | None = None
         self.active = False
         self.cc_applied: float | None = None
@@ -79,6 +82,7 @@ class ControllerNode(LifecycleNode):
         if self.params["autostart"]:
             self.trigger_configure()
             self.trigger_activate()
+        gc.freeze()  # the start-up objects out of the collector's way: no long gen-2 pause per callback
 
     # -- lifecycle -----------------------------------------------------------------------------------
     def on_configure(self, state) -> TransitionCallbackReturn:
@@ -99,8 +103,7 @@ class ControllerNode(LifecycleNode):
             self.create_subscription(Float64, contract.CC_APPLIED, self.on_cc_applied,
                                      contract.MEASUREMENT_SUBSCRIBE),
         ]
-        self.timer = self.create_timer(self.params["watchdog_period"], self.on_timer, clock=self.steady,
-                                       autostart=False)
+        self.timer = self.create_timer(self.params["watchdog_period"], self.on_timer, autostart=False)
         self.get_logger().info(f"configured: command on {self.pub_command.topic_name} "
                                f"({self.params['command_output']}), joints {self.joint_names}")
         return TransitionCallbackReturn.SUCCESS
@@ -184,7 +187,7 @@ class ControllerNode(LifecycleNode):
         else:  # malformed: the controller rejects and counts it
             positions = [math.nan] * len(self.joint_names)
         stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
-        arrival = self.steady.now().nanoseconds * 1e-9
+        arrival = self.get_clock().now().nanoseconds * 1e-9
         applied = self.controller.command if self.cc_applied is None else self.cc_applied
         out = self.controller.on_measurement(stamp, positions, applied, arrival)
         self.publish_command(out.coupling_cc)
@@ -195,13 +198,12 @@ class ControllerNode(LifecycleNode):
     def on_timer(self) -> None:
         if not self.active:
             return
-        now = self.steady.now().nanoseconds * 1e-9
-        out = self.controller.on_timer(now)
+        out = self.controller.on_timer(self.get_clock().now().nanoseconds * 1e-9)
         if out is not None:
             self.publish_command(out.coupling_cc)
             self.publish_diagnostics(out.diagnostics["note"], out.diagnostics)
             self.get_logger().warn(out.diagnostics["note"])
-        elif now - self.last_diagnostics >= DIAGNOSTICS_PERIOD:
+        elif self.steady.now().nanoseconds * 1e-9 - self.last_diagnostics >= DIAGNOSTICS_PERIOD:
             self.publish_diagnostics("")
 
     # -- publishers ----------------------------------------------------------------------------------

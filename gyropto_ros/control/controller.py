@@ -10,7 +10,9 @@ flywheel); the estimator uses spin_axis and flywheel. ``cc_applied`` is the c_c 
 over the interval that ends at ``stamp`` [N m s]. Rules (DESIGN "Safety and bad input"):
 
 - a stamp or angle that is NaN/Inf or beyond ``MAX_ABS_ANGLE`` → the measurement is rejected and counted,
-  the last command is held; a bad ``cc_applied`` → the last command stands in for it, counted;
+  the last command is held; a bad ``cc_applied`` → the last command stands in for it, counted; a
+  ``cc_applied`` within ``CC_APPLIED_MATCH`` of the last command is taken as that command (the report races
+  the measurement on its own topic; a clamping or overriding rig differs by more and is believed);
 - a time jump (stamp back, or forward by more than ``time_jump_forward``) → estimator and law filters
   re-initialised from this measurement, counted;
 - the command is always within [coupling_cc_min, coupling_cc_max] and moves by at most
@@ -30,6 +32,7 @@ from gyropto_ros.control.estimator import Estimate, SlipEstimator
 from gyropto_ros.control.law import CouplingLaw
 from gyropto_ros.control.watchdog import STALE, Watchdog, time_jump
 
+CC_APPLIED_MATCH = 1.0e-3  # [N m s] a cc_applied this close to the last command is taken as that command
 MAX_ABS_ANGLE = 1.0e9  # [rad] sanity bound on encoder angles (163 days at 70 rad/s of an unwrapped count)
 SPIN_AXIS_INDEX, FLYWHEEL_INDEX = 3, 4  # in contract joint order
 N_JOINTS = 5
@@ -104,6 +107,11 @@ class Controller:
             applied = float("nan")
         if not (math.isfinite(applied) and 0.0 <= applied <= 10.0 * c.coupling_cc_max):
             self.counters.rejected_cc_applied += 1
+            applied = self.command
+        elif abs(applied - self.command) <= CC_APPLIED_MATCH:
+            # cc_applied and joint_states are separate topics: the report may still be the one of the
+            # sample before. Within a rate-limit step of the last command, the last command is what the
+            # hardware applied; this keeps replies independent of the race (repeat runs bit for bit).
             applied = self.command
 
         note = ""
