@@ -122,6 +122,7 @@ def test_slip_rmse_at_least_5x_below_finite_differences_on_the_4dof_model(model_
     fd = np.diff(z[:, 1] - z[:, 0]) / np.diff(r.t)
     fd_rmse = np.sqrt(np.mean((fd - 0.5 * (slip[1:] + slip[:-1]))[warm:] ** 2))
     assert kf_rmse * 5 <= fd_rmse, f"slip RMSE: filter {kf_rmse:.4f} rad/s, finite differences {fd_rmse:.4f}"
+    print(f"slip RMSE filter {kf_rmse:.4f}, finite differences {fd_rmse:.4f}, NIS {np.mean(nis[warm:]):.2f}")
     # innovations on real dynamics stay near their predicted size (NIS mean of 2 angles)
     assert 1.4 < np.mean(nis[warm:]) < 2.6, np.mean(nis[warm:])
 
