@@ -8,8 +8,8 @@ the law: docs/control.md.
 - ``joint_states`` callback: one measurement → ``Controller.on_measurement`` → exactly one command on
   ``coupling/cc_command`` (std_msgs/Float64, or Float64MultiArray for ros2_control) and one estimate.
   Rejected measurements are answered too (the held command), so replies pair with measurements in order.
-- A low-rate timer on the node's clock runs the watchdog (stale → safe c_c at once, said on /diagnostics)
-  and publishes /diagnostics once a second (and at once on every event). The node's clock is the wall
+- A low-rate timer on the node's clock runs the watchdog (stale → safe c_c at once, said on /diagnostics);
+  /diagnostics go out once a second on the steady clock (and at once on every event). The node's clock is the wall
   clock on a rig and sim time with ``use_sim_time``: a lockstep simulator that pauses between periods
   (waiting for this very command) then never looks stale, so repeated runs stay deterministic.
 - Lifecycle: configure builds the controller, activate starts answering; deactivate publishes the safe c_c.
@@ -77,7 +77,7 @@ class ControllerNode(LifecycleNode):
         self.last_diagnostics = 0.0
         self.pub_command = self.pub_estimate = self.pub_diagnostics = None
         self.subs = []
-        self.timer = None
+        self.timer = self.diagnostics_timer = None
         self.add_on_set_parameters_callback(self.on_set_parameters)
         if self.params["autostart"]:
             self.trigger_configure()
@@ -104,6 +104,9 @@ class ControllerNode(LifecycleNode):
                                      contract.MEASUREMENT_SUBSCRIBE),
         ]
         self.timer = self.create_timer(self.params["watchdog_period"], self.on_timer, autostart=False)
+        # diagnostics on the steady clock: they keep coming (with the final counters) when sim time stops
+        self.diagnostics_timer = self.create_timer(DIAGNOSTICS_PERIOD, self.on_diagnostics_timer,
+                                                   clock=self.steady, autostart=False)
         self.get_logger().info(f"configured: command on {self.pub_command.topic_name} "
                                f"({self.params['command_output']}), joints {self.joint_names}")
         return TransitionCallbackReturn.SUCCESS
@@ -112,11 +115,13 @@ class ControllerNode(LifecycleNode):
         result = super().on_activate(state)
         self.active = True
         self.timer.reset()
+        self.diagnostics_timer.reset()
         return result
 
     def on_deactivate(self, state) -> TransitionCallbackReturn:
         self.active = False
         self.timer.cancel()
+        self.diagnostics_timer.cancel()
         self.publish_command(self.config.coupling_cc_safe)  # publishers are still active here
         self.publish_diagnostics("deactivated: safe c_c commanded", force_level=DiagnosticStatus.WARN)
         return super().on_deactivate(state)
@@ -137,9 +142,10 @@ class ControllerNode(LifecycleNode):
         for sub in self.subs:
             self.destroy_subscription(sub)
         self.subs = []
-        if self.timer is not None:
-            self.destroy_timer(self.timer)
-            self.timer = None
+        for timer in (self.timer, self.diagnostics_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        self.timer = self.diagnostics_timer = None
         for pub in (self.pub_command, self.pub_estimate, self.pub_diagnostics):
             if pub is not None:
                 self.destroy_lifecycle_publisher(pub)
@@ -203,7 +209,9 @@ class ControllerNode(LifecycleNode):
             self.publish_command(out.coupling_cc)
             self.publish_diagnostics(out.diagnostics["note"], out.diagnostics)
             self.get_logger().warn(out.diagnostics["note"])
-        elif self.steady.now().nanoseconds * 1e-9 - self.last_diagnostics >= DIAGNOSTICS_PERIOD:
+
+    def on_diagnostics_timer(self) -> None:
+        if self.active:
             self.publish_diagnostics("")
 
     # -- publishers ----------------------------------------------------------------------------------
