@@ -169,7 +169,8 @@ def test_with_use_sim_time_the_stamps_are_clock_time(bag_context, tmp_path):
             msg = Clock()
             msg.clock.sec = sim_t + k
             clock.publish(msg)
-            spin_until(node, lambda: False, 0.1)  # /clock reaches the recorder first
+            # /clock reaches the recorder first (the first one also has to match the time source's reader)
+            spin_until(node, lambda: False, 1.0 if k == 0 else 0.25)
             power.publish(Float64(data=float(k)))
             spin_until(node, lambda: False, 0.05)
         spin_until(node, lambda: False, 0.5)

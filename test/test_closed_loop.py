@@ -116,7 +116,9 @@ def test_a_repeat_run_gives_identical_commands(harmonic, tmp_path):
 def test_controller_killed_and_restarted_mid_run(tmp_path):
     """The sim runs on its timeout policy through the gap; the restarted controller resumes; the gap shows
     on /diagnostics as command timeouts; nothing crashes."""
-    with _run(tmp_path, 30.0) as loop:
+    # long enough that the restarted controller (~2 s to start) finds the sim still running: without a
+    # controller the sim free-runs, many times faster than in lockstep
+    with _run(tmp_path, 90.0) as loop:
         loop.start()
         assert loop.wait_sim_time(8.0, wall_timeout=120.0)
         loop.kill_node("controller_node")
@@ -150,7 +152,8 @@ def test_nan_burst_on_the_wave_stream_is_rejected_and_the_run_continues(tmp_path
             node = Node("nan_injector", namespace=contract.NAMESPACE, context=context)
             pub = node.create_publisher(PointStamped, contract.WAVE_ELEVATION, contract.WAVE_STREAM)
             deadline = time.monotonic() + 5.0
-            while pub.get_subscription_count() < 1 and time.monotonic() < deadline:
+            # the sim and the recorder subscribe: wait until both matched (the recorder alone would ack too)
+            while pub.get_subscription_count() < 2 and time.monotonic() < deadline:
                 time.sleep(0.05)
             for k in range(20):  # stamps on the wave grid, ahead of the clock within the wave preview
                 msg = PointStamped()

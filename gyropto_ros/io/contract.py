@@ -67,10 +67,11 @@ MEASUREMENT_PUBLISH = QoSProfile(
 MEASUREMENT_SUBSCRIBE = QoSProfile(
     depth=50, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST,
     durability=DurabilityPolicy.VOLATILE)
-# Commands: RELIABLE; subscribers apply them in order, so the newest wins. Depth 10, not 1: with a
-# writer history of 1 a recorder that falls a few ms behind loses commands (seen at 200 Hz).
+# Commands: RELIABLE; subscribers apply them in order, so the newest wins. Depth 1000, not DESIGN's 1: with
+# a shallow writer history a recorder that falls behind under load loses commands (seen at 200 Hz with 1
+# and with 10).
 COMMAND = QoSProfile(
-    depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+    depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
     durability=DurabilityPolicy.VOLATILE)
 # The wave stream runs ahead of the clock by its preview horizon: deep enough to hold it.
 WAVE_STREAM = QoSProfile(
