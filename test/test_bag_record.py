@@ -168,9 +168,11 @@ def test_with_use_sim_time_the_stamps_are_clock_time(bag_context, tmp_path):
         for k in range(10):
             msg = Clock()
             msg.clock.sec = sim_t + k
-            clock.publish(msg)
-            # /clock reaches the recorder first (the first one also has to match the time source's reader)
-            spin_until(node, lambda: False, 1.0 if k == 0 else 0.25)
+            # /clock reaches the recorder first; the first one is sent a few times, since the publisher may
+            # see the time source's reader matched before that reader has matched it (VOLATILE: lost)
+            for _ in range(5 if k == 0 else 1):
+                clock.publish(msg)
+                spin_until(node, lambda: False, 0.2)
             power.publish(Float64(data=float(k)))
             spin_until(node, lambda: False, 0.05)
         spin_until(node, lambda: False, 0.5)
