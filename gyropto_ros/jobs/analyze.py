@@ -153,7 +153,12 @@ def record_from_bag(path, omega0: float | None = None) -> RunRecord:
 
     def scalar(key):
         msgs = data.get(top[key], [])
-        return _sample(t, run_time([s for s, _ in msgs]), np.array([m.data for _, m in msgs], dtype=float))
+        values = np.array([m.data for _, m in msgs], dtype=float)
+        if truth and len(msgs) == len(truth) and use_headers:
+            # a lockstep recording: the k-th power/cc_applied is published with the k-th sim/truth sample and
+            # the k-th command answers it; by index is exact, receive times mapped to sim time are not
+            return _sample(t, np.array([_stamp(m) for _, m in truth]), values)
+        return _sample(t, run_time([s for s, _ in msgs]), values)
 
     if truth:
         truth_t = np.array([_stamp(m) for _, m in truth]) if use_headers else run_time([s for s, _ in truth])
