@@ -15,9 +15,7 @@ os.environ.setdefault("PYTHONUNBUFFERED", "1")
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 
-@pytest.fixture
-def ros_context():
-    """An rclpy context of its own for a test that makes nodes in the test process."""
+def _rclpy_context():
     import rclpy
 
     context = rclpy.Context()
@@ -25,3 +23,15 @@ def ros_context():
     yield context
     if context.ok():
         rclpy.shutdown(context=context)
+
+
+@pytest.fixture
+def ros_context():
+    """An rclpy context of its own for a test that makes nodes in the test process."""
+    yield from _rclpy_context()
+
+
+@pytest.fixture(scope="module")
+def ros_module_context():
+    """The same, shared by the tests of one module (for module-scoped process fixtures)."""
+    yield from _rclpy_context()

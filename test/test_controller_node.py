@@ -96,14 +96,8 @@ def seen(context, proc):
 
 
 @pytest.fixture(scope="module")
-def context():
-    import rclpy
-
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    if ctx.ok():
-        rclpy.shutdown(context=ctx)
+def context(ros_module_context):
+    return ros_module_context
 
 
 @pytest.fixture(scope="module")
