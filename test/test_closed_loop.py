@@ -116,14 +116,14 @@ def test_a_repeat_run_gives_identical_commands(harmonic, tmp_path):
 def test_controller_killed_and_restarted_mid_run(tmp_path):
     """The sim runs on its timeout policy through the gap; the restarted controller resumes; the gap shows
     on /diagnostics as command timeouts; nothing crashes."""
-    # long enough that the restarted controller (~2 s to start) finds the sim still running: without a
-    # controller the sim free-runs, many times faster than in lockstep
-    with _run(tmp_path, 90.0) as loop:
+    # The sim keeps waiting command_timeout per period through the gap (no free run, which would outrun the
+    # ~2 s restart and end the run first): the restarted controller finds it still running.
+    with _run(tmp_path, 30.0, overrides={"sim_node": {"command_timeouts_before_free_run": 100000}}) as loop:
         loop.start()
         assert loop.wait_sim_time(8.0, wall_timeout=120.0)
         loop.kill_node("controller_node")
         killed_at, killed_wall = loop.sim_time, time.time_ns()
-        assert loop.wait_sim_time(killed_at + 2.0, wall_timeout=60.0), "the sim stopped without its controller"
+        assert loop.wait_sim_time(killed_at + 0.02, wall_timeout=60.0), "the sim stopped without its controller"
         loop.start_node("controller_node")
         restarted_wall = time.time_ns()
         assert loop.wait_sim_exit(wall_timeout=300.0) == 0
