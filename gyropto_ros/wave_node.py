@@ -23,6 +23,7 @@ from std_msgs.msg import String
 from gyropto_ros.config import ConfigError, config_path
 from gyropto_ros.io import contract
 from gyropto_ros.io.node_support import declare, diagnostic_array, run_node, status
+from gyropto_ros.io.wait import NodePump
 from gyropto_ros.waves import DEFAULT_PRESET, MeasuredRecord, load_sea_state
 from gyropto_ros.waves.record import METHODS
 from gyropto_ros.waves.stream import NS, SampleStream
@@ -121,13 +122,23 @@ class WaveNode(Node):
 
         # subscriptions / timers → callbacks
         if self.sim_time:
-            self.create_subscription(ClockMsg, contract.CLOCK, self.on_clock, contract.CLOCK_QOS)
+            self._follow_time_source()
         else:
             self.create_timer(self.values["wall_clock_period"], self.on_wall_tick)
         self.create_timer(self.values["diagnostics_period"], self.publish_diagnostics, clock=steady)
         self.get_logger().info(
             f"{self.source.name}: {self.values['sample_rate']:g} Hz, preview {self.values['preview_horizon']:g} s, "
             f"{'sim time (/clock)' if self.sim_time else 'wall clock'}")
+
+    def _follow_time_source(self) -> None:
+        """Take /clock once, reliably. With use_sim_time rclpy's TimeSource subscribes to /clock itself (best
+        effort, depth 1: in lockstep it fell 7+ periods behind). Taking every /clock twice
+        cost 10 % of a core, so its subscription is replaced by ours (``CLOCK_QOS``, reliable), which sets the
+        node's clock as the TimeSource would (``ROSClock.set_ros_time_override``)."""
+        for sub in list(self.subscriptions):
+            if sub.topic_name == contract.CLOCK:
+                self.destroy_subscription(sub)
+        self.create_subscription(ClockMsg, contract.CLOCK, self.on_clock, contract.CLOCK_QOS)
 
     def describe(self) -> dict:
         return {**self.source.describe(), "sample_rate": self.values["sample_rate"],
@@ -162,6 +173,7 @@ class WaveNode(Node):
 
     def on_clock(self, msg: ClockMsg) -> None:
         now_ns = msg.clock.sec * NS + msg.clock.nanosec
+        self.get_clock().set_ros_time_override(Time.from_msg(msg.clock))  # as rclpy's TimeSource does
         repeated = now_ns == self.served_clock_ns  # the same /clock message value twice in a row, both served
         self.last_clock_ns = now_ns
         if not self.started:
@@ -214,7 +226,7 @@ class WaveNode(Node):
 
 
 def main(args=None):
-    return run_node(WaveNode, args)
+    return run_node(WaveNode, args, spin=lambda node: NodePump(node).spin())
 
 
 if __name__ == "__main__":

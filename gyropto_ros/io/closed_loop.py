@@ -45,6 +45,8 @@ class ClosedLoop:
         from rclpy.node import Node
         from rosgraph_msgs.msg import Clock
 
+        from gyropto_ros.io.wait import NodePump
+
         self.out = Path(out)
         self.bag = self.out / "bag"
         self.logs = self.out / "logs"
@@ -71,10 +73,9 @@ class ClosedLoop:
         self.recorded_clock = 0  # /clock messages in the bag so far (the recorder's diagnostics)
         self._observer.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diagnostics,
                                            contract.DIAGNOSTICS_QOS)
-        from rclpy.executors import SingleThreadedExecutor
-
-        self._executor = SingleThreadedExecutor(context=self._context)
-        self._executor.add_node(self._observer)
+        # The observer samples: it sleeps, then takes what is queued (only the newest /clock matters). Woken by
+        # every /clock (880/s in lockstep) through rclpy's executor it took 25-30 % of a core from the loop.
+        self._pump = NodePump(self._observer)
 
     def _on_clock(self, msg) -> None:
         self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
@@ -110,12 +111,7 @@ class ClosedLoop:
         proc = start(name, *ros_arguments(self.params.get(name), files), log_path=self.logs / f"{name}.log")
         self.procs[name] = proc
         if wait:
-            # wait_for_node spins the observer itself
-            self._executor.remove_node(self._observer)
-            try:
-                ok = wait_for_node(self._observer, name, proc=proc)
-            finally:
-                self._executor.add_node(self._observer)
+            ok = wait_for_node(self._observer, name, proc=proc)  # spins the observer itself
             if not ok:
                 raise ClosedLoopError(f"{name} did not start: see {self.log(name)}")
         return proc
@@ -137,7 +133,9 @@ class ClosedLoop:
 
     # ---- running ---------------------------------------------------------------------------------------
     def spin(self, seconds: float = 0.1) -> None:
-        self._executor.spin_once(timeout_sec=seconds)
+        """Let ``seconds`` [s wall] pass, then take everything queued for the observer (/clock, diagnostics)."""
+        time.sleep(seconds)
+        self._pump.spin_once(0.0)
 
     def check_alive(self, allow_exit: tuple[str, ...] = ("sim_node",)) -> None:
         for name, proc in self.procs.items():
@@ -185,7 +183,7 @@ class ClosedLoop:
     def close(self) -> None:
         for name in list(self.procs):
             self.stop_node(name)
-        self._executor.shutdown()
+        self._pump.destroy()
         self._observer.destroy_node()
         if self._context.ok():
             import rclpy

@@ -6,7 +6,9 @@ costs about 170 µs in the Jazzy wheels even when nothing is ready, measured her
 loop makes at least two such calls per control period. ``SubscriptionPump`` reuses one rcl wait set.
 Each wake-up drains all the messages queued on a ready subscription. The calls are the same ones the
 executor makes: ``WaitSet``, ``add_subscription``, ``wait``, ``get_ready_entities``, ``take_message``.
-It only handles message-only callbacks of plain subscriptions: no timers, services or guard conditions.
+``SubscriptionPump`` only handles message-only callbacks of plain subscriptions (the simulator's loop);
+``NodePump`` serves a whole node (subscriptions, timers, services, guard conditions, QoS event handlers) the
+same way, for the controller and wave nodes' ``spin``.
 """
 
 from __future__ import annotations
@@ -51,3 +53,131 @@ class SubscriptionPump:
                 sub.callback(taken[0])
                 handled += 1
         return handled
+
+
+class NodePump:
+    """A lean ``rclpy.spin`` for one node that owns its thread: subscriptions, timers, services, guard
+    conditions and waitables (QoS event handlers) of the node, in one rcl wait set reused while the number of
+    entities stays the same. The node's entities are re-read on every call, so a lifecycle transition that
+    creates or destroys subscriptions and timers is followed.
+
+    Dispatch is the executor's: after a wait, ready waitables, then timers, then the subscriptions (one
+    message each per round, round after round until all are empty, so two topics interleave as they do
+    under ``SingleThreadedExecutor``), then guard conditions, then services (request → callback → response).
+    The rclpy signal-handler guard condition is in the set: SIGINT wakes the wait at once. Clients and
+    coroutine callbacks are not supported (none of our nodes has them): a node with clients is refused.
+    """
+
+    def __init__(self, node):
+        from rclpy.signals import SignalHandlerGuardCondition
+
+        if list(node.clients):
+            raise ValueError(f"NodePump: node {node.get_name()} has service clients, which it does not serve")
+        self._node = node
+        self._context = node.context
+        self._sigint = SignalHandlerGuardCondition(self._context)
+        self._wait_set = None
+        self._counts = None
+
+    def destroy(self) -> None:
+        if self._sigint is not None:
+            self._sigint.destroy()
+            self._sigint = None
+
+    def spin(self) -> None:
+        """Serve the node until the context is shut down (SIGINT), then raise ExternalShutdownException."""
+        try:
+            while True:
+                self.spin_once(1.0)
+        finally:
+            self.destroy()
+
+    def spin_once(self, timeout: float) -> int:
+        """Wait up to ``timeout`` [s] for work, do all that is ready; returns the number of callbacks run."""
+        if not self._context.ok():
+            raise ExternalShutdownException()
+        node = self._node
+        subs, timers, services = list(node.subscriptions), list(node.timers), list(node.services)
+        guards, waitables = list(node.guards), list(node.waitables)
+        n_subs, n_guards, n_timers, n_services, n_events = len(subs), len(guards) + 1, len(timers), len(services), 0
+        for w in waitables:
+            n = w.get_num_entities()
+            n_subs += n.num_subscriptions
+            n_guards += n.num_guard_conditions
+            n_timers += n.num_timers
+            n_services += n.num_services
+            n_events += n.num_events
+        counts = (n_subs, n_guards, n_timers, n_services, n_events)
+        if counts != self._counts:
+            self._wait_set = _rclpy.WaitSet(n_subs, n_guards, n_timers, 0, n_services, n_events,
+                                            self._context.handle)
+            self._counts = counts
+        ws = self._wait_set
+        with self._context.handle:
+            ws.clear_entities()
+            for entity, add in ((subs, ws.add_subscription), (timers, ws.add_timer),
+                                (services, ws.add_service), (guards + [self._sigint], ws.add_guard_condition)):
+                for e in entity:
+                    with e.handle:
+                        add(e.handle)
+            for w in waitables:
+                w.add_to_wait_set(ws)
+            ws.wait(max(0, int(timeout * 1e9)))
+            if not self._context.ok():
+                raise ExternalShutdownException()
+            ready_subs = ws.get_ready_entities("subscription")
+            ready_timers = ws.get_ready_entities("timer")
+            ready_services = ws.get_ready_entities("service")
+            ready_guards = ws.get_ready_entities("guard_condition")
+            ready_waitables = [w for w in waitables if w.is_ready(ws)]
+        handled = 0
+        for w in ready_waitables:
+            _run(w.execute(w.take_data()))
+            handled += 1
+        for tmr in timers:
+            if tmr.handle.pointer in ready_timers and tmr.handle.is_timer_ready():
+                with tmr.handle:
+                    tmr.handle.call_timer()
+                _run(tmr.callback())
+                handled += 1
+        pending = [s for s in subs if s.handle.pointer in ready_subs]
+        while pending:
+            still = []
+            for sub in pending:
+                with sub.handle:
+                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
+                if taken is None:
+                    continue
+                if sub._callback_type is Subscription.CallbackType.WithMessageInfo:
+                    _run(sub.callback(*taken))
+                else:
+                    _run(sub.callback(taken[0]))
+                handled += 1
+                still.append(sub)
+            pending = still
+        for gc in guards:
+            if gc.handle.pointer in ready_guards and gc.callback is not None:
+                _run(gc.callback())
+                handled += 1
+        for srv in services:
+            if srv.handle.pointer not in ready_services:
+                continue
+            with srv.handle:
+                request, header = srv.handle.service_take_request(srv.srv_type.Request)
+            if header is None:
+                continue
+            srv.send_response(_run(srv.callback(request, srv.srv_type.Response())), header)
+            handled += 1
+        return handled
+
+
+def _run(result):
+    """A callback's result; a coroutine (an ``async def`` callback or a waitable's ``execute``) is run to its
+    end here, which works for coroutines that never wait on a future."""
+    if hasattr(result, "send"):
+        try:
+            while True:
+                result.send(None)
+        except StopIteration as done:
+            return done.value
+    return result
