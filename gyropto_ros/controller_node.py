@@ -33,6 +33,7 @@ from gyropto_ros.control import Controller, ControllerConfig
 from gyropto_ros.control.config import COMMAND_OUTPUTS, NODE_PARAMETERS, node_parameters
 from gyropto_ros.io import contract
 from gyropto_ros.io.node_support import declare, diagnostic_array, run_node, status
+from gyropto_ros.io.wait import NodePump
 
 Float64 = importlib.import_module("std_msgs.msg").Float64
 Float64MultiArray = importlib.import_module("std_msgs.msg").Float64MultiArray
@@ -70,6 +71,7 @@ class ControllerNode(LifecycleNode):
         _validate_node_parameters(self.params, self.where)
         self.config = ControllerConfig.from_mapping(self.params, f"parameters of {self.get_fully_qualified_name()}")
         self.joint_names = list(self.params["joint_names"])
+        self.sim_time = bool(self.get_parameter("use_sim_time").value)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)  # for the diagnostics period only
         self.controller: Controller | None = None
         self.active = False
@@ -194,6 +196,11 @@ class ControllerNode(LifecycleNode):
             positions = [math.nan] * len(self.joint_names)
         stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
         arrival = self.get_clock().now().nanoseconds * 1e-9
+        if self.sim_time:
+            # The node's sim clock follows /clock, which rclpy's TimeSource takes best effort (depth 1): late or
+            # lost /clock samples leave it behind the measurements (seen: 7+ periods in lockstep), and a stale
+            # arrival time made the watchdog fire mid-run. A measurement cannot arrive before its own stamp.
+            arrival = max(arrival, stamp)
         applied = self.controller.command if self.cc_applied is None else self.cc_applied
         out = self.controller.on_measurement(stamp, positions, applied, arrival)
         self.publish_command(out.coupling_cc)
@@ -250,7 +257,8 @@ class ControllerNode(LifecycleNode):
 
 
 def main(args=None):
-    return run_node(ControllerNode, args)
+    # NodePump: the executor's dispatch on one reused wait set (rclpy's spin_once costs ~170 µs a call)
+    return run_node(ControllerNode, args, spin=lambda node: NodePump(node).spin())
 
 
 if __name__ == "__main__":

@@ -1,0 +1,54 @@
+"""controller_node under use_sim_time: the watchdog on a sim clock that lags the measurements (a module of its
+own: the module-scoped controller of test_controller_node would answer this test's measurements too)."""
+
+import importlib
+
+import pytest
+from ros_harness import interrupt, ros_arguments, start
+from test_controller_node import SAFE, Rig, seen
+
+from gyropto_ros.io import contract
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.fixture
+def context(ros_context):
+    return ros_context
+
+
+def test_sim_time_watchdog_counts_a_measurement_as_arrived_no_earlier_than_its_stamp(context, tmp_path):
+    """Under use_sim_time the node's clock follows /clock, which rclpy takes best effort: when /clock samples
+    are lost the clock lags the measurements (seen in lockstep). A lagging clock must not make the watchdog
+    fire when /clock catches up; with no measurements, sim time still makes it fire."""
+    Clock = importlib.import_module("rosgraph_msgs.msg").Clock
+
+    proc = start("controller_node", *ros_arguments({"use_sim_time": True}), log_dir=tmp_path)
+    rig = None
+    try:
+        assert seen(context, proc), (tmp_path / "controller_node.log").read_text()
+        rig = Rig(context)
+        clock = rig.node.create_publisher(Clock, contract.CLOCK, contract.CLOCK_QOS)
+
+        def tick(t):
+            msg = Clock()
+            msg.clock.sec, msg.clock.nanosec = int(t), int(round((t - int(t)) * 1e9))
+            clock.publish(msg)
+
+        assert rig.wait_connected() and rig.spin(10.0, lambda: clock.get_subscription_count() > 0)
+        rig.k = 200  # stamps from 1.0 s
+        tick(1.0)
+        rig.spin(0.3)
+        rig.lockstep(40)  # stamps 1.0 … 1.195 s while /clock stays at 1.0 (its samples "lost")
+        tick(1.2)  # /clock catches up: the watchdog timer (sim time) runs again
+        rig.spin(0.5)
+        assert len(rig.commands) == 40, "the watchdog fired: it took the lagging clock for the arrival time"
+        assert not any(d[2].get("watchdog") == "stale" for d in rig.diagnostics)
+        tick(1.5)  # 0.3 s of sim time with no measurement: stale (watchdog_timeout 0.1 s)
+        assert rig.spin(3.0, lambda: len(rig.commands) > 40), "no safe command in sim time"
+        assert rig.commands[40] == SAFE
+    finally:
+        if rig is not None:
+            rig.close()
+        code, _ = interrupt(proc)
+        assert code == 0
