@@ -171,3 +171,36 @@ def test_reconfigure_keeps_the_estimate_and_reclamps_the_command():
     ctrl.reconfigure(CONFIG.replace(coupling_cc_min=0.06, coupling_cc_safe=0.06, coupling_cc_nominal=0.06))
     assert ctrl.command == 0.06
     assert ctrl.estimator.estimate().spin_axis_speed == speed
+
+
+def test_a_late_cc_applied_report_gives_the_same_commands_as_a_timely_one(monkeypatch):
+    """cc_applied rides its own topic and arrives up to several periods late (measured: 6 in lockstep).
+    An echo of one of the recent commands is taken as the last command, so the replies do not depend on the
+    race; with no history (only the last command) the same late reports change them."""
+    from gyropto_ros.control import controller as controller_module
+
+    monkeypatch.setattr(controller_module, "CC_APPLIED_MATCH", 0.0)  # the history rule alone
+    w = 2 * math.pi * 0.5
+    q = 2 * math.pi / CONFIG.counts_per_rev
+
+    def measurements(n):  # spin speed −70 ± 6 rad/s at 0.5 Hz: the law moves c_c every period
+        for k in range(n):
+            t = k * DT
+            spin = -70.0 * t - 6.0 / w * np.sin(w * t)
+            pos = np.array([0.01, 0.02, spin / 22.54, spin, 0.985 * spin])
+            yield t, np.round(pos / q) * q
+
+    def run(lag):
+        rng = np.random.default_rng(3)
+        ctrl = Controller(CONFIG)
+        issued = [ctrl.command]
+        for t, pos in measurements(800):
+            report = issued[max(0, len(issued) - 1 - lag(rng))]
+            issued.append(ctrl.on_measurement(t, pos, report).coupling_cc)
+        return issued
+
+    timely = run(lambda rng: 0)
+    late = run(lambda rng: int(rng.integers(0, 9)))
+    assert late == timely  # bit for bit
+    monkeypatch.setattr(controller_module, "CC_APPLIED_HISTORY", 1)
+    assert run(lambda rng: int(rng.integers(0, 9))) != timely  # the race matters here: the history is needed

@@ -11,8 +11,9 @@ over the interval that ends at ``stamp`` [N m s]. Rules (DESIGN "Safety and bad 
 
 - a stamp or angle that is NaN/Inf or beyond ``MAX_ABS_ANGLE`` → the measurement is rejected and counted,
   the last command is held; a bad ``cc_applied`` → the last command stands in for it, counted; a
-  ``cc_applied`` within ``CC_APPLIED_MATCH`` of the last command is taken as that command (the report races
-  the measurement on its own topic; a clamping or overriding rig differs by more and is believed);
+  ``cc_applied`` within ``CC_APPLIED_MATCH`` of the last command, or equal to one of the last
+  ``CC_APPLIED_HISTORY`` commands, is taken as the last command (the report races the measurement on its own
+  topic and arrives up to several periods late; a clamping or overriding rig differs and is believed);
 - a time jump (stamp back, or forward by more than ``time_jump_forward``) → estimator and law filters
   re-initialised from this measurement, counted;
 - the command is always within [coupling_cc_min, coupling_cc_max] and moves by at most
@@ -24,6 +25,7 @@ over the interval that ends at ``stamp`` [N m s]. Rules (DESIGN "Safety and bad 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -33,6 +35,7 @@ from gyropto_ros.control.law import CouplingLaw
 from gyropto_ros.control.watchdog import STALE, Watchdog, time_jump
 
 CC_APPLIED_MATCH = 1.0e-3  # [N m s] a cc_applied this close to the last command is taken as that command
+CC_APPLIED_HISTORY = 64  # commands (0.32 s at 200 Hz): a cc_applied equal to one of them is a late echo
 MAX_ABS_ANGLE = 1.0e9  # [rad] sanity bound on encoder angles (163 days at 70 rad/s of an unwrapped count)
 SPIN_AXIS_INDEX, FLYWHEEL_INDEX = 3, 4  # in contract joint order
 N_JOINTS = 5
@@ -65,6 +68,7 @@ class Controller:
         self.watchdog = Watchdog(config)
         self.counters = Counters()
         self.command = config.coupling_cc_safe
+        self.recent_commands: deque[float] = deque([self.command], maxlen=CC_APPLIED_HISTORY)
         self.last_stamp: float | None = None
         self.last_reset_reason = ""
         self.mode = "waiting"
@@ -77,6 +81,7 @@ class Controller:
         self.law.config = config
         self.watchdog.config = config
         self.command = min(max(self.command, config.coupling_cc_min), config.coupling_cc_max)
+        self.recent_commands.append(self.command)
 
     @property
     def safe_cc(self) -> float:
@@ -108,10 +113,11 @@ class Controller:
         if not (math.isfinite(applied) and 0.0 <= applied <= 10.0 * c.coupling_cc_max):
             self.counters.rejected_cc_applied += 1
             applied = self.command
-        elif abs(applied - self.command) <= CC_APPLIED_MATCH:
-            # cc_applied and joint_states are separate topics: the report may still be the one of the
-            # sample before. Within a rate-limit step of the last command, the last command is what the
-            # hardware applied; this keeps replies independent of the race (repeat runs bit for bit).
+        elif abs(applied - self.command) <= CC_APPLIED_MATCH or applied in self.recent_commands:
+            # cc_applied and joint_states are separate topics: the report may be that of a sample several
+            # periods before (measured: up to 6 in lockstep). Close to the last command, or exactly one of the
+            # recent ones, it says the hardware follows the commands: the last command is what it applied over
+            # the last period. This keeps replies independent of the race (repeat runs bit for bit).
             applied = self.command
 
         note = ""
@@ -132,6 +138,7 @@ class Controller:
         estimate = self.estimator.estimate()
         target = self.law.target(stamp, estimate)
         self.command = self.law.limit(self.command, target, dt_rate)
+        self.recent_commands.append(self.command)
         self.mode = "tracking" if self.law.state.terms.get("trusted") else "holding safe (estimate not trusted)"
         return self._output(True, note, estimate, target)
 
@@ -141,6 +148,7 @@ class Controller:
         if self.watchdog.check(now):
             self.counters.stale_events += 1
             self.command = self.config.coupling_cc_safe
+            self.recent_commands.append(self.command)
             self.mode = "stale"
             return self._output(False, f"no measurement for > {self.config.watchdog_timeout} s: safe c_c")
         return None
