@@ -13,6 +13,7 @@ same way, for the controller and wave nodes' ``spin``.
 
 from __future__ import annotations
 
+import time
 from typing import Sequence
 
 from rclpy.executors import ExternalShutdownException
@@ -57,18 +58,25 @@ class SubscriptionPump:
 
 class NodePump:
     """A lean ``rclpy.spin`` for one node that owns its thread: subscriptions, timers, services, guard
-    conditions and waitables (QoS event handlers) of the node, in one rcl wait set reused while the number of
-    entities stays the same. The node's entities are re-read on every call, so a lifecycle transition that
-    creates or destroys subscriptions and timers is followed.
+    conditions and waitables (QoS event handlers) of the node. The node's entities are re-read on every
+    call, so a lifecycle transition that creates or destroys subscriptions and timers is followed.
 
-    Dispatch is the executor's: after a wait, ready waitables, then timers, then the subscriptions (one
-    message each per round, round after round until all are empty, so two topics interleave as they do
-    under ``SingleThreadedExecutor``), then guard conditions, then services (request → callback → response).
-    The rclpy signal-handler guard condition is in the set: SIGINT wakes the wait at once. Clients and
-    coroutine callbacks are not supported (none of our nodes has them): a node with clients is refused.
+    Two reused rcl wait sets. The hot one holds the subscriptions, timers and guard conditions and is what the
+    thread waits on. The cold one holds the services (parameters, lifecycle) and the QoS event handlers; it
+    is polled without waiting once every ``cold_period`` [s], so a service answers within that time. Why:
+    Fast DDS's wait costs per entity in the set (a listener attached and detached each time): with the
+    lifecycle controller's 12 services and 14 event handlers in it, one wait cost 90 µs with nothing ready
+    and a whole ``spin_once`` 150 µs, three times per control period.
+
+    Dispatch is the executor's: ready waitables, then timers, then the subscriptions (one message each per
+    round, round after round until all are empty, so two topics interleave as they do under
+    ``SingleThreadedExecutor``), then guard conditions, then services (request → callback → response). The
+    rclpy signal-handler guard condition is in the hot set: SIGINT wakes the wait at once. Clients and
+    coroutine callbacks that wait on futures are not supported (none of our nodes has them): a node with
+    clients is refused.
     """
 
-    def __init__(self, node):
+    def __init__(self, node, cold_period: float = 0.05):
         from rclpy.signals import SignalHandlerGuardCondition
 
         if list(node.clients):
@@ -76,8 +84,9 @@ class NodePump:
         self._node = node
         self._context = node.context
         self._sigint = SignalHandlerGuardCondition(self._context)
-        self._wait_set = None
-        self._counts = None
+        self._sets: dict[str, tuple[tuple[int, ...], object]] = {}
+        self.cold_period = cold_period
+        self._next_cold = 0.0
 
     def destroy(self) -> None:
         if self._sigint is not None:
@@ -92,48 +101,40 @@ class NodePump:
         finally:
             self.destroy()
 
+    def _wait_set(self, name: str, counts: tuple[int, ...]):
+        """The reused wait set ``name`` sized for ``counts`` (subs, guards, timers, clients, services, events)."""
+        have = self._sets.get(name)
+        if have is None or have[0] != counts:
+            have = (counts, _rclpy.WaitSet(*counts, self._context.handle))
+            self._sets[name] = have
+        return have[1]
+
     def spin_once(self, timeout: float) -> int:
         """Wait up to ``timeout`` [s] for work, do all that is ready; returns the number of callbacks run."""
         if not self._context.ok():
             raise ExternalShutdownException()
         node = self._node
-        subs, timers, services = list(node.subscriptions), list(node.timers), list(node.services)
-        guards, waitables = list(node.guards), list(node.waitables)
-        n_subs, n_guards, n_timers, n_services, n_events = len(subs), len(guards) + 1, len(timers), len(services), 0
-        for w in waitables:
-            n = w.get_num_entities()
-            n_subs += n.num_subscriptions
-            n_guards += n.num_guard_conditions
-            n_timers += n.num_timers
-            n_services += n.num_services
-            n_events += n.num_events
-        counts = (n_subs, n_guards, n_timers, n_services, n_events)
-        if counts != self._counts:
-            self._wait_set = _rclpy.WaitSet(n_subs, n_guards, n_timers, 0, n_services, n_events,
-                                            self._context.handle)
-            self._counts = counts
-        ws = self._wait_set
+        handled = 0
+        now = time.monotonic()
+        if now >= self._next_cold:
+            self._next_cold = now + self.cold_period
+            handled += self._serve_cold(list(node.services), list(node.waitables))
+        subs, timers, guards = list(node.subscriptions), list(node.timers), list(node.guards)
+        ws = self._wait_set("hot", (len(subs), len(guards) + 1, len(timers), 0, 0, 0))
+        timeout = max(0.0, min(timeout, self._next_cold - time.monotonic()))
         with self._context.handle:
             ws.clear_entities()
             for entity, add in ((subs, ws.add_subscription), (timers, ws.add_timer),
-                                (services, ws.add_service), (guards + [self._sigint], ws.add_guard_condition)):
+                                (guards + [self._sigint], ws.add_guard_condition)):
                 for e in entity:
                     with e.handle:
                         add(e.handle)
-            for w in waitables:
-                w.add_to_wait_set(ws)
-            ws.wait(max(0, int(timeout * 1e9)))
+            ws.wait(int(timeout * 1e9))
             if not self._context.ok():
                 raise ExternalShutdownException()
             ready_subs = ws.get_ready_entities("subscription")
             ready_timers = ws.get_ready_entities("timer")
-            ready_services = ws.get_ready_entities("service")
             ready_guards = ws.get_ready_entities("guard_condition")
-            ready_waitables = [w for w in waitables if w.is_ready(ws)]
-        handled = 0
-        for w in ready_waitables:
-            _run(w.execute(w.take_data()))
-            handled += 1
         for tmr in timers:
             if tmr.handle.pointer in ready_timers and tmr.handle.is_timer_ready():
                 with tmr.handle:
@@ -159,6 +160,35 @@ class NodePump:
             if gc.handle.pointer in ready_guards and gc.callback is not None:
                 _run(gc.callback())
                 handled += 1
+        return handled
+
+    def _serve_cold(self, services, waitables) -> int:
+        """Poll (no wait) the services and QoS event handlers; run what is ready."""
+        if not services and not waitables:
+            return 0
+        n_services, n_events, n_subs, n_guards, n_timers = len(services), 0, 0, 0, 0
+        for w in waitables:
+            n = w.get_num_entities()
+            n_subs += n.num_subscriptions
+            n_guards += n.num_guard_conditions
+            n_timers += n.num_timers
+            n_services += n.num_services
+            n_events += n.num_events
+        ws = self._wait_set("cold", (n_subs, n_guards, n_timers, 0, n_services, n_events))
+        with self._context.handle:
+            ws.clear_entities()
+            for srv in services:
+                with srv.handle:
+                    ws.add_service(srv.handle)
+            for w in waitables:
+                w.add_to_wait_set(ws)
+            ws.wait(0)
+            ready_services = ws.get_ready_entities("service")
+            ready_waitables = [w for w in waitables if w.is_ready(ws)]
+        handled = 0
+        for w in ready_waitables:
+            _run(w.execute(w.take_data()))
+            handled += 1
         for srv in services:
             if srv.handle.pointer not in ready_services:
                 continue
