@@ -8,11 +8,16 @@ started through the ament index by :class:`gyropto_ros.io.closed_loop.ClosedLoop
 
 1. **bare rclpy ping-pong** between two processes, measured in the same run (``bench_sim.ping_pong``): the
    limit of any lockstep loop of rclpy processes.
-2. **lockstep**, 200 Hz control, ``--duration`` s of sim time: control periods per wall second from the
+2. **contract floor**: the same lockstep exchange with no model, estimator or law (``contract_floor``): this
+   process publishes what the sim publishes per period (joint_states, /clock, sim/truth, power, cc_applied,
+   contract QoS) and waits for the command; child processes take what the controller and the wave node take
+   (/clock through use_sim_time) and answer with a command and an estimate. Its rate is the ceiling of a
+   loop of rclpy processes with the contract's traffic: lockstep is also reported as a fraction of it.
+3. **lockstep**, 200 Hz control, ``--duration`` s of sim time: control periods per wall second from the
    ``/clock`` seen by the ClosedLoop's observer (sim time advanced × control rate / wall time) over the
    run after a warm-up, as a fraction of the ping-pong rate (goal ≥ 50 %). CPU per node process (user +
    system from ``/proc/<pid>/stat`` over the same window, % of one core).
-3. **real time**, ``mode: real_time`` at 200 Hz for ``--duration`` s, at normal priority and (``--priority``)
+4. **real time**, ``mode: real_time`` at 200 Hz for ``--duration`` s, at normal priority and (``--priority``)
    under SCHED_FIFO: a probe process takes ``joint_states`` and ``cc_command`` with their DDS message info.
    Round trip = reception of a ``cc_command`` at the probe − the source timestamp (publication by the sim)
    of the ``joint_states`` it answers (the probe stands in for the sim as the command's reader; both
@@ -20,7 +25,9 @@ started through the ament index by :class:`gyropto_ros.io.closed_loop.ClosedLoop
    timestamp − the joint_states' one. Period jitter and missed periods: the sim's own ``/diagnostics``
    (``lateness_p99_ms``, ``deadline_misses``), and the jitter of the joint_states source timestamps
    (|Δt − T|) as the probe sees them. CPU per node as above. Goals: round trip p99 ≤ 1.5 ms, jitter p99
-   ≤ 1 ms, 0 missed, ≤ 15 % of a core per node.
+   ≤ 1 ms, 0 missed, ≤ 15 % of a core per node. A **canary** process at the sim's priority sleeps 1 ms in a
+   loop during the run and counts its own overruns beyond one period: the machine's stalls, which no node
+   can avoid (the misses they explain are the machine's, not the loop's).
 
 Prints one JSON line, then a table. ``--quick`` is a few-second run for the test suite.
 """
@@ -63,6 +70,7 @@ def role_probe(out: Path) -> int:
     from std_msgs.msg import Float64
 
     from gyropto_ros.io import contract
+    from gyropto_ros.io.wait import NodePump
 
     rclpy.init()
     node = rclpy.create_node("bench_probe", namespace=contract.NAMESPACE)
@@ -85,14 +93,159 @@ def role_probe(out: Path) -> int:
     node.create_subscription(Float64, contract.CC_COMMAND, on_command, contract.COMMAND)
     node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diagnostics, contract.DIAGNOSTICS_QOS)
     try:
-        rclpy.spin(node)
+        NodePump(node).spin()  # as lean as the nodes it watches: less of the 2 cores taken from them
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     out.write_text(json.dumps({"joint_states": js, "cc_command": cc, "diagnostics": diagnostics}))
     return 0
 
 
+# ---- the contract's message pattern without computation (the floor of any lockstep loop of it) -----------
+FLOOR_NAMESPACE = "bench_floor"
+
+
+def _floor_node(name: str, sim_time: bool):
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    rclpy.init()
+    overrides = [Parameter("use_sim_time", value=True)] if sim_time else []
+    return rclpy.create_node(name, namespace=FLOOR_NAMESPACE, parameter_overrides=overrides)
+
+
+def role_floor_controller() -> int:
+    """The controller's traffic, nothing else: takes joint_states, cc_applied and (use_sim_time) /clock;
+    answers each joint_states with a Float64 command and a JointState estimate; NodePump like the node."""
+    import rclpy
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+
+    from gyropto_ros.io import contract
+    from gyropto_ros.io.wait import NodePump
+
+    node = _floor_node("floor_controller", sim_time=True)
+    command = node.create_publisher(Float64, contract.CC_COMMAND, contract.COMMAND)
+    estimate_pub = node.create_publisher(JointState, contract.CONTROLLER_ESTIMATE, contract.MEASUREMENT_PUBLISH)
+    estimate = JointState(name=["spin_axis", "flywheel", "slip"])
+
+    def on_joint_states(msg):
+        command.publish(Float64(data=msg.position[0]))
+        estimate.header.stamp = msg.header.stamp
+        estimate.position, estimate.velocity, estimate.effort = [0.0] * 3, msg.velocity[:3], msg.effort[:3]
+        estimate_pub.publish(estimate)
+
+    node.create_subscription(JointState, contract.JOINT_STATES, on_joint_states, contract.MEASUREMENT_SUBSCRIBE)
+    node.create_subscription(Float64, contract.CC_APPLIED, lambda m: None, contract.MEASUREMENT_SUBSCRIBE)
+    try:
+        NodePump(node).spin()
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    return 0
+
+
+def role_floor_wave() -> int:
+    """The wave node's traffic in lockstep: takes every /clock (use_sim_time), publishes nothing."""
+    import rclpy
+
+    from gyropto_ros.io.wait import NodePump
+
+    node = _floor_node("floor_wave", sim_time=True)
+    try:
+        NodePump(node).spin()
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    return 0
+
+
+def contract_floor(periods: int, logs: Path) -> dict:
+    """Lockstep over the contract's messages with no model, estimator or law: this process publishes what the
+    sim publishes per period (joint_states, /clock, sim/truth, generator power, cc_applied, the same QoS) and
+    waits for the command (SubscriptionPump, as the sim); children stand in for the controller and the wave
+    node's /clock. Periods per second = the ceiling of a lockstep loop of rclpy processes with this traffic."""
+    import numpy as np
+    import rclpy
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64
+
+    from gyropto_ros.io import contract
+    from gyropto_ros.io.wait import SubscriptionPump
+
+    children = [_child(role, log=logs / f"{role}.log") for role in ("floor_controller", "floor_wave")]
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("floor_sim", namespace=FLOOR_NAMESPACE, context=ctx,
+                             start_parameter_services=False)
+    pubs = {"js": node.create_publisher(JointState, contract.JOINT_STATES, contract.MEASUREMENT_PUBLISH),
+            "clock": node.create_publisher(Clock, contract.CLOCK, contract.CLOCK_QOS),
+            "truth": node.create_publisher(JointState, contract.SIM_TRUTH, contract.MEASUREMENT_PUBLISH),
+            "power": node.create_publisher(Float64, contract.GENERATOR_POWER, contract.MEASUREMENT_PUBLISH),
+            "applied": node.create_publisher(Float64, contract.CC_APPLIED, contract.MEASUREMENT_PUBLISH)}
+    got = []
+    sub = node.create_subscription(Float64, contract.CC_COMMAND, lambda m: got.append(m.data), contract.COMMAND)
+    pump = SubscriptionPump(ctx, [sub])
+    js, truth = JointState(name=list(contract.JOINT_NAMES)), JointState(name=list(contract.JOINT_NAMES))
+    x = np.linspace(0.1, 0.5, 5)
+
+    def period(k: int) -> None:
+        t = Clock().clock
+        t.sec, t.nanosec = divmod(5_000_000 * k, 1_000_000_000)
+        got.clear()
+        js.header.stamp = truth.header.stamp = t
+        js.position = js.velocity = js.effort = (x + k).tolist()
+        pubs["js"].publish(js)
+        pubs["clock"].publish(Clock(clock=t))
+        truth.position = truth.velocity = truth.effort = (x - k).tolist()
+        pubs["truth"].publish(truth)
+        pubs["power"].publish(Float64(data=float(k)))
+        pubs["applied"].publish(Float64(data=0.01))
+        while not got:
+            pump.spin_once(1.0)
+
+    try:
+        deadline = time.monotonic() + 30
+        while (sub.get_publisher_count() < 1 or pubs["clock"].get_subscription_count() < 2) \
+                and time.monotonic() < deadline:
+            time.sleep(0.05)
+        for k in range(200):  # warm-up
+            period(k)
+        t0 = time.perf_counter()
+        for k in range(200, 200 + periods):
+            period(k)
+        wall = time.perf_counter() - t0
+        return {"periods": periods, "periods_per_s": periods / wall}
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+        for child in children:
+            _stop(child)
+
+
+def role_canary(out: Path, priority: int) -> int:
+    """The machine's own wake-up stalls: sleep 1 ms in a loop (SCHED_FIFO ``priority`` if > 0) until SIGINT;
+    writes the overruns > 1 period (5 ms) with their monotonic times."""
+    if priority:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    stop = []
+    signal.signal(signal.SIGINT, lambda *a: stop.append(1))
+    over, n = [], 0
+    while not stop:
+        t0 = time.monotonic()
+        time.sleep(0.001)
+        dt = time.monotonic() - t0
+        n += 1
+        if dt > 1.0 / CONTROL_RATE:
+            over.append((t0, dt))
+    out.write_text(json.dumps({"sleeps": n, "overruns": over}))
+    return 0
+
+
 # ---- helpers --------------------------------------------------------------------------------------------
+def _child(role: str, *extra: str, log: Path) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, __file__, "--role", role, *extra], stdout=open(log, "ab"),
+                            stderr=subprocess.STDOUT, start_new_session=True)
+
+
 def cpu_seconds(pid: int) -> float:
     """user + system time of a process [s] (``/proc/<pid>/stat`` fields 14 and 15)."""
     fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
@@ -138,11 +291,12 @@ def run_loop(mode: str, duration: float, warmup: float, logs: Path, record: bool
 
     tag = f"{mode}{priority or ''}"
     probe_out = logs / f"probe_{tag}.json"
-    probe_proc = None
+    probe_proc = canary = None
+    canary_out = logs / f"canary_{tag}.json"
     if probe:
-        probe_proc = subprocess.Popen([sys.executable, __file__, "--role", "probe", "--out", str(probe_out)],
-                                      stdout=open(logs / f"probe_{tag}.log", "ab"), stderr=subprocess.STDOUT,
-                                      start_new_session=True)
+        probe_proc = _child("probe", "--out", str(probe_out), log=logs / f"probe_{tag}.log")
+        canary = _child("canary", "--out", str(canary_out), "--priority", str(priority),
+                        log=logs / f"canary_{tag}.log")
     t_end = warmup + duration
     sim = {"mode": mode, "real_time_priority": int(priority)}
     loop = ClosedLoop(logs / tag, preset="two_harmonic", duration=t_end + 0.5, record=record,
@@ -164,8 +318,9 @@ def run_loop(mode: str, duration: float, warmup: float, logs: Path, record: bool
         loop.stop()
     finally:
         loop.close()
-        if probe_proc is not None:
-            _stop(probe_proc)
+        for child in (probe_proc, canary):
+            if child is not None:
+                _stop(child)
     wall = wall1 - wall0
     result = {"mode": mode, "real_time_priority": int(priority), "record": record, "duration": duration,
               "warmup": warmup, "wall_s": wall, "sim_s": sim1 - sim0,
@@ -173,6 +328,11 @@ def run_loop(mode: str, duration: float, warmup: float, logs: Path, record: bool
               "cpu_percent_of_core": cpu_percent(cpu0, cpu1, wall)}
     if probe:
         result.update(analyse_probe(json.loads(probe_out.read_text()), warmup, t_end))
+        c = json.loads(canary_out.read_text())
+        stalls = [dt for _, dt in c["overruns"]]
+        result["canary"] = {"sleeps": c["sleeps"], "overruns_over_period": len(stalls),
+                            "missed_periods": int(sum(int(dt * CONTROL_RATE) for dt in stalls)),
+                            "max_ms": 1e3 * max(stalls, default=0.0)}
     return result
 
 
@@ -218,7 +378,7 @@ def _cpu_text(r: dict) -> str:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--role", choices=("probe",), help=argparse.SUPPRESS)
+    p.add_argument("--role", choices=("probe", "floor_controller", "floor_wave", "canary"), help=argparse.SUPPRESS)
     p.add_argument("--out", type=Path, help=argparse.SUPPRESS)
     p.add_argument("--duration", type=float, default=60.0,
                    help="measured seconds: of sim time in lockstep, of wall time in real time")
@@ -230,11 +390,18 @@ def main(argv=None) -> int:
     p.add_argument("--skip-lockstep", action="store_true")
     p.add_argument("--skip-real-time", action="store_true")
     p.add_argument("--quick", action="store_true", help="tiny run: 3 s, 1 s warm-up, 500 pings, no SCHED_FIFO")
+    p.add_argument("--floor-periods", type=int, default=10000, help="periods of the contract-traffic floor")
     args = p.parse_args(argv)
     if args.role == "probe":
         return role_probe(args.out)
+    if args.role == "floor_controller":
+        return role_floor_controller()
+    if args.role == "floor_wave":
+        return role_floor_wave()
+    if args.role == "canary":
+        return role_canary(args.out, args.priority)
     if args.quick:
-        args.duration, args.warmup, args.pings, args.priority = 3.0, 1.0, 500, 0
+        args.duration, args.warmup, args.pings, args.priority, args.floor_periods = 3.0, 1.0, 500, 0, 500
 
     result = {"bench": "closed_loop", "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
               "machine": platform.node(), "cpus": os.cpu_count(), "load_average_start": os.getloadavg()[0],
@@ -244,8 +411,11 @@ def main(argv=None) -> int:
         pp = ping_pong(args.pings, logs)
         result["ping_pong"] = pp
         if not args.skip_lockstep:
+            floor = result["contract_floor"] = contract_floor(args.floor_periods, logs)
+            floor["fraction_of_ping_pong"] = floor["periods_per_s"] / pp["rate_hz"]
             lock = run_loop("lockstep", args.duration, args.warmup, logs, args.record)
             lock["fraction_of_ping_pong"] = lock["periods_per_s"] / pp["rate_hz"]
+            lock["fraction_of_contract_floor"] = lock["periods_per_s"] / floor["periods_per_s"]
             result["lockstep"] = lock
         if not args.skip_real_time:
             result["real_time"] = run_loop("real_time", args.duration, args.warmup, logs, args.record, probe=True)
@@ -257,11 +427,14 @@ def main(argv=None) -> int:
     print(f"| ping-pong rate | {pp['rate_hz']:.0f} /s (RTT p50 {pp['rtt_p50_ms']:.2f} ms, "
           f"p99 {pp['rtt_p99_ms']:.2f} ms) |")
     if "lockstep" in result:
-        lock = result["lockstep"]
+        floor, lock = result["contract_floor"], result["lockstep"]
+        print(f"| contract traffic, no computation (the floor) | {floor['periods_per_s']:.0f} periods/s = "
+              f"{100 * floor['fraction_of_ping_pong']:.0f} % of ping-pong |")
         print(f"| lockstep 200 Hz, wave + sim + controller{' + recorder' if args.record else ''}, "
               f"{lock['duration']:g} s sim | {lock['periods_per_s']:.0f} periods/s = RTF "
               f"{lock['real_time_factor']:.2f} = {100 * lock['fraction_of_ping_pong']:.0f} % of ping-pong "
-              f"(goal ≥ 50 %); CPU {_cpu_text(lock)} |")
+              f"(goal ≥ 50 %) = {100 * lock['fraction_of_contract_floor']:.0f} % of the floor; "
+              f"CPU {_cpu_text(lock)} |")
     for key in ("real_time", "real_time_fifo"):
         r = result.get(key)
         if r is None:
@@ -271,7 +444,9 @@ def main(argv=None) -> int:
               f"p99 {r['round_trip_p99_ms']:.3f} ms (controller leg p50 {r['controller_leg_p50_ms']:.3f}, p99 "
               f"{r['controller_leg_p99_ms']:.3f}); lateness p99 {r['lateness_p99_ms']:.3f} ms, max "
               f"{r['lateness_max_ms']:.2f} ms, {r['deadline_misses']} missed; publication jitter p99 "
-              f"{r['publication_jitter_p99_ms']:.3f} ms; CPU {_cpu_text(r)} |")
+              f"{r['publication_jitter_p99_ms']:.3f} ms; CPU {_cpu_text(r)}; machine stalls (canary at the "
+              f"same priority): {r['canary']['overruns_over_period']} sleeps over 5 ms, max "
+              f"{r['canary']['max_ms']:.1f} ms, {r['canary']['missed_periods']} periods lost |")
     return 0 if math.isfinite(pp["rate_hz"]) else 1
 
 

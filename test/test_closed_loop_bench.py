@@ -35,4 +35,10 @@ def test_bench_closed_loop_quick_reports_lockstep_and_real_time_figures_of_the_r
     assert rt["round_trip_p50_ms"] <= rt["round_trip_p99_ms"]
     assert rt["answered"] > 0.8 * rt["samples"] > 0
     assert math.isfinite(rt["lateness_p99_ms"]) and rt["lateness_p99_ms"] >= 0 and rt["deadline_misses"] >= 0
+    floor = result["contract_floor"]  # the contract's traffic without computation, measured in the same run
+    assert floor["periods"] == 500 and _positive(floor["periods_per_s"])
+    assert _positive(lock["fraction_of_contract_floor"])
+    canary = rt["canary"]  # the machine's own wake-up stalls during the run
+    assert canary["sleeps"] > 1000 and canary["overruns_over_period"] >= 0 and canary["max_ms"] >= 0
     assert "| lockstep 200 Hz" in r.stdout and "| real time 200 Hz" in r.stdout
+    assert "| contract traffic, no computation" in r.stdout and "machine stalls (canary" in r.stdout

@@ -64,9 +64,10 @@ class NodePump:
     Two reused rcl wait sets. The hot one holds the subscriptions, timers and guard conditions and is what the
     thread waits on. The cold one holds the services (parameters, lifecycle) and the QoS event handlers; it
     is polled without waiting once every ``cold_period`` [s], so a service answers within that time. Why:
-    Fast DDS's wait costs per entity in the set (a listener attached and detached each time): with the
-    lifecycle controller's 12 services and 14 event handlers in it, one wait cost 90 µs with nothing ready
-    and a whole ``spin_once`` 150 µs, three times per control period.
+    with the lifecycle controller's 12 services and 14 event handlers in one set, a ``spin_once`` with
+    nothing ready cost 150 µs; with the hot set alone 97-107 µs (measured in process). Of that, the rcl wait
+    itself is ~87 µs on this machine whatever the set holds (one timer or three subscriptions, timeout 0):
+    the middleware's floor per wake-up, paid two to three times per control period.
 
     Dispatch is the executor's: ready waitables, then timers, then the subscriptions (one message each per
     round, round after round until all are empty, so two topics interleave as they do under
