@@ -102,6 +102,7 @@ def role_probe(out: Path) -> int:
 
 # ---- the contract's message pattern without computation (the floor of any lockstep loop of it) -----------
 FLOOR_NAMESPACE = "bench_floor"
+FLOOR_REPLY_TIMEOUT = 0.25  # [s] wall, the sim's command_timeout
 
 
 def _floor_node(name: str, sim_time: bool):
@@ -199,21 +200,29 @@ def contract_floor(periods: int, logs: Path) -> dict:
         pubs["truth"].publish(truth)
         pubs["power"].publish(Float64(data=float(k)))
         pubs["applied"].publish(Float64(data=0.01))
-        while not got:
-            pump.spin_once(1.0)
+        deadline = time.monotonic() + FLOOR_REPLY_TIMEOUT
+        while not got:  # joint_states is taken best effort: a lost one costs a timeout, as in the sim
+            if time.monotonic() > deadline:
+                timeouts.append(k)
+                return
+            pump.spin_once(FLOOR_REPLY_TIMEOUT)
 
+    timeouts: list[int] = []
     try:
         deadline = time.monotonic() + 30
-        while (sub.get_publisher_count() < 1 or pubs["clock"].get_subscription_count() < 2) \
-                and time.monotonic() < deadline:
+        while (sub.get_publisher_count() < 1 or pubs["js"].get_subscription_count() < 1
+               or pubs["clock"].get_subscription_count() < 2) and time.monotonic() < deadline:
             time.sleep(0.05)
         for k in range(200):  # warm-up
             period(k)
+        timeouts.clear()
         t0 = time.perf_counter()
         for k in range(200, 200 + periods):
             period(k)
         wall = time.perf_counter() - t0
-        return {"periods": periods, "periods_per_s": periods / wall}
+        if len(timeouts) > periods // 100:
+            raise RuntimeError(f"contract floor: {len(timeouts)} of {periods} periods without a reply: see {logs}")
+        return {"periods": periods, "periods_per_s": periods / wall, "reply_timeouts": len(timeouts)}
     finally:
         node.destroy_node()
         rclpy.shutdown(context=ctx)

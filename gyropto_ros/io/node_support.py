@@ -3,6 +3,7 @@ declaration with validation errors that name the parameter, and diagnostics mess
 
 from __future__ import annotations
 
+import faulthandler
 import sys
 from typing import Any, Callable, Mapping
 
@@ -18,7 +19,9 @@ EXIT_BAD_PARAMETERS = 2
 
 def run_node(factory: Callable[[], Node], args=None, spin: Callable[[Node], None] | None = None) -> int:
     """rclpy.init → build the node → spin → clean shutdown. A ConfigError while building the node is a
-    refusal to start: its message goes to stderr and the exit code is 2. SIGINT exits 0."""
+    refusal to start: its message goes to stderr and the exit code is 2. SIGINT exits 0. A crash in native
+    code prints the Python stack of every thread to stderr (faulthandler) before the process dies."""
+    faulthandler.enable()
     rclpy.init(args=args)
     node = None
     code = 0

@@ -90,6 +90,9 @@ class NodePump:
         self._next_cold = 0.0
 
     def destroy(self) -> None:
+        """Free the wait sets and the SIGINT guard condition: before the node's entities are destroyed (the
+        executor's wait sets never outlive a wait; ours must not outlive the entities they pointed to)."""
+        self._sets.clear()
         if self._sigint is not None:
             self._sigint.destroy()
             self._sigint = None
