@@ -331,6 +331,9 @@ def run_loop(mode: str, duration: float, warmup: float, logs: Path, record: bool
             if child is not None:
                 _stop(child)
     wall = wall1 - wall0
+    if not sim1 > sim0:
+        raise RuntimeError(f"{tag}: no sim time advanced between the observer's samples ({sim0:.3f} s): the "
+                           f"window [{warmup}, {t_end}] s passed before the observer saw it; use a longer run")
     result = {"mode": mode, "real_time_priority": int(priority), "record": record, "duration": duration,
               "warmup": warmup, "wall_s": wall, "sim_s": sim1 - sim0,
               "periods_per_s": (sim1 - sim0) * CONTROL_RATE / wall, "real_time_factor": (sim1 - sim0) / wall,
@@ -398,7 +401,8 @@ def main(argv=None) -> int:
     p.add_argument("--record", action="store_true", help="run bag_record too (all topics)")
     p.add_argument("--skip-lockstep", action="store_true")
     p.add_argument("--skip-real-time", action="store_true")
-    p.add_argument("--quick", action="store_true", help="tiny run: 3 s, 1 s warm-up, 500 pings, no SCHED_FIFO")
+    p.add_argument("--quick", action="store_true",
+                   help="tiny run: lockstep 20 s, real time 4 s, 2 s warm-up, 500 pings, no SCHED_FIFO")
     p.add_argument("--floor-periods", type=int, default=10000, help="periods of the contract-traffic floor")
     args = p.parse_args(argv)
     if args.role == "probe":
@@ -410,7 +414,10 @@ def main(argv=None) -> int:
     if args.role == "canary":
         return role_canary(args.out, args.priority)
     if args.quick:
-        args.duration, args.warmup, args.pings, args.priority, args.floor_periods = 3.0, 1.0, 500, 0, 500
+        args.duration, args.warmup, args.pings, args.priority, args.floor_periods = 4.0, 2.0, 500, 0, 500
+    # lockstep runs at 5-7x real time: a few seconds of sim time can pass before start() returns (it waits
+    # until the observer sees each node in the graph), so the quick lockstep run is longer
+    lockstep_duration = max(args.duration, 20.0) if args.quick else args.duration
 
     result = {"bench": "closed_loop", "date": time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()),
               "machine": platform.node(), "cpus": os.cpu_count(), "load_average_start": os.getloadavg()[0],
@@ -422,7 +429,7 @@ def main(argv=None) -> int:
         if not args.skip_lockstep:
             floor = result["contract_floor"] = contract_floor(args.floor_periods, logs)
             floor["fraction_of_ping_pong"] = floor["periods_per_s"] / pp["rate_hz"]
-            lock = run_loop("lockstep", args.duration, args.warmup, logs, args.record)
+            lock = run_loop("lockstep", lockstep_duration, args.warmup, logs, args.record)
             lock["fraction_of_ping_pong"] = lock["periods_per_s"] / pp["rate_hz"]
             lock["fraction_of_contract_floor"] = lock["periods_per_s"] / floor["periods_per_s"]
             result["lockstep"] = lock

@@ -143,13 +143,14 @@ class ClosedLoop:
                 raise ClosedLoopError(f"{name} exited with code {proc.returncode}: see {self.log(name)}")
 
     def wait_sim_time(self, t: float, wall_timeout: float, progress=None) -> bool:
-        """Spin until the sim's /clock reaches ``t`` [s] (True), or the sim exits / the timeout passes."""
+        """Spin until the sim's /clock reaches ``t`` [s] (True), or the sim exits / the timeout passes. Samples
+        every 20 ms wall: at 5× real time that is 0.1 s of sim time past ``t`` at most."""
         deadline = time.monotonic() + wall_timeout
         while self.sim_time < t:
             if time.monotonic() > deadline or self.procs["sim_node"].poll() is not None:
                 return False
             self.check_alive()
-            self.spin(0.1)
+            self.spin(0.02)
             if progress is not None:
                 progress(self.sim_time)
         return True
