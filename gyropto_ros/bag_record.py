@@ -16,13 +16,12 @@ from datetime import datetime, timezone
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.executors import ExternalShutdownException
-from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
-from rclpy.subscription import Subscription
 
 from gyropto_ros.config import ConfigError
 from gyropto_ros.io import bags, contract
 from gyropto_ros.io.node_support import declare, diagnostic_array, run_node, status
+from gyropto_ros.io.wait import SubscriptionPump
 
 
 class BagRecordNode(Node):
@@ -133,11 +132,11 @@ class BagRecordNode(Node):
 
 def spin(node: BagRecordNode) -> None:
     """The recorder's loop: discovery and diagnostics when due, otherwise wait on the subscriptions and
-    drain every queued message. One reused rcl wait set (as ``io.wait.SubscriptionPump``): rclpy's
+    drain every queued message (``io.wait.SubscriptionPump``, rebuilt when a topic is subscribed): rclpy's
     executor costs ~170 µs a call plus its per-callback overhead, several times the cost of writing a
     message, and that decides how far the recorder falls behind on a shared machine."""
     context = node.context
-    wait_set, subs = None, ()
+    pump, subs = None, ()
     next_discovery = next_diagnostics = time.monotonic()
     while context.ok():
         now = time.monotonic()
@@ -149,28 +148,8 @@ def spin(node: BagRecordNode) -> None:
             next_diagnostics = now + node.diagnostics_period
         if tuple(node.subscriptions) != subs:  # subscribed to a new topic (or the time source's /clock)
             subs = tuple(node.subscriptions)
-            wait_set = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, context.handle)
-        timeout = max(0.0, min(next_discovery, next_diagnostics) - time.monotonic())
-        with context.handle:
-            wait_set.clear_entities()
-            for sub in subs:
-                with sub.handle:
-                    wait_set.add_subscription(sub.handle)
-            wait_set.wait(int(timeout * 1e9))
-            ready = wait_set.get_ready_entities("subscription")
-        for sub in subs:
-            if sub.handle.pointer not in ready:
-                continue
-            with_info = sub._callback_type is Subscription.CallbackType.WithMessageInfo
-            while context.ok():
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                if taken is None:
-                    break
-                if with_info:
-                    sub.callback(*taken)
-                else:
-                    sub.callback(taken[0])
+            pump = SubscriptionPump(context, subs)
+        pump.spin_once(max(0.0, min(next_discovery, next_diagnostics) - time.monotonic()))
     raise ExternalShutdownException()
 
 

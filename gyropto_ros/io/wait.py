@@ -6,8 +6,8 @@ costs about 170 µs in the Jazzy wheels even when nothing is ready, measured her
 loop makes at least two such calls per control period. ``SubscriptionPump`` reuses one rcl wait set.
 Each wake-up drains all the messages queued on a ready subscription. The calls are the same ones the
 executor makes: ``WaitSet``, ``add_subscription``, ``wait``, ``get_ready_entities``, ``take_message``.
-``SubscriptionPump`` only handles message-only callbacks of plain subscriptions (the simulator's loop);
-``NodePump`` serves a whole node (subscriptions, timers, services, guard conditions, QoS event handlers) the
+``SubscriptionPump`` only serves subscriptions (the simulator's and the recorder's loops); ``NodePump``
+serves a whole node (subscriptions, timers, services, guard conditions, QoS event handlers) the
 same way, for the controller and wave nodes' ``spin``.
 """
 
@@ -46,12 +46,7 @@ class SubscriptionPump:
         for sub in self._subscriptions:
             if sub.handle.pointer not in ready:
                 continue
-            while True:
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                if taken is None:
-                    break
-                sub.callback(taken[0])
+            while self._context.ok() and _take_one(sub):
                 handled += 1
         return handled
 
@@ -147,19 +142,8 @@ class NodePump:
                 handled += 1
         pending = [s for s in subs if s.handle.pointer in ready_subs]
         while pending:
-            still = []
-            for sub in pending:
-                with sub.handle:
-                    taken = sub.handle.take_message(sub.msg_type, sub.raw)
-                if taken is None:
-                    continue
-                if sub._callback_type is Subscription.CallbackType.WithMessageInfo:
-                    _run(sub.callback(*taken))
-                else:
-                    _run(sub.callback(taken[0]))
-                handled += 1
-                still.append(sub)
-            pending = still
+            pending = [sub for sub in pending if _take_one(sub)]
+            handled += len(pending)
         for gc in guards:
             if gc.handle.pointer in ready_guards and gc.callback is not None:
                 _run(gc.callback())
@@ -203,6 +187,20 @@ class NodePump:
             srv.send_response(_run(srv.callback(request, srv.srv_type.Response())), header)
             handled += 1
         return handled
+
+
+def _take_one(sub: Subscription) -> bool:
+    """Take one queued message of ``sub`` and run its callback (with the message info if it asks for it);
+    False when the queue is empty."""
+    with sub.handle:
+        taken = sub.handle.take_message(sub.msg_type, sub.raw)
+    if taken is None:
+        return False
+    if sub._callback_type is Subscription.CallbackType.WithMessageInfo:
+        _run(sub.callback(*taken))
+    else:
+        _run(sub.callback(taken[0]))
+    return True
 
 
 def _run(result):
