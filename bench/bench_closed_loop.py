@@ -54,7 +54,8 @@ ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # the checkout's gyropto_ros first
 sys.path.insert(0, str(ROOT / "bench"))
 
-from bench_sim import ping_pong  # noqa: E402  (the same ping-pong as bench_sim, measured in this run)
+import bench_sim  # noqa: E402
+from bench_sim import _stop, ping_pong  # noqa: E402  (the same ping-pong as bench_sim, measured in this run)
 
 CONTROL_RATE = 200.0
 TICK = os.sysconf("SC_CLK_TCK")
@@ -251,8 +252,7 @@ def role_canary(out: Path, priority: int) -> int:
 
 # ---- helpers --------------------------------------------------------------------------------------------
 def _child(role: str, *extra: str, log: Path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, __file__, "--role", role, *extra], stdout=open(log, "ab"),
-                            stderr=subprocess.STDOUT, start_new_session=True)
+    return bench_sim._child(role, *extra, log=log, script=__file__)
 
 
 def cpu_seconds(pid: int) -> float:
@@ -275,16 +275,6 @@ def cpu_snapshot(loop) -> dict[str, float]:
 
 def cpu_percent(before: dict, after: dict, wall: float) -> dict[str, float]:
     return {k: 100.0 * (after[k] - before[k]) / wall for k in before if k in after}
-
-
-def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-    try:
-        proc.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
 
 
 def _q(x, q: float) -> float:

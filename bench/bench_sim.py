@@ -24,7 +24,6 @@ import argparse
 import json
 import os
 import platform
-import signal
 import subprocess
 import sys
 import tempfile
@@ -102,19 +101,16 @@ def role_responder(out: Path) -> int:
 
 
 # ---- measurements ---------------------------------------------------------------------------------------
-def _child(role: str, *extra: str, log: Path) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, __file__, "--role", role, *extra], stdout=open(log, "ab"),
+def _child(role: str, *extra: str, log: Path, script: str = __file__) -> subprocess.Popen:
+    """``script --role role extra…`` as a child process (a bench script's own roles), output to ``log``."""
+    return subprocess.Popen([sys.executable, script, "--role", role, *extra], stdout=open(log, "ab"),
                             stderr=subprocess.STDOUT, start_new_session=True)
 
 
 def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-    try:
-        proc.wait(timeout=timeout)
-    except subprocess.TimeoutExpired:
-        proc.kill()
-        proc.wait()
+    from gyropto_ros.io.processes import interrupt  # SIGINT, wait, kill if it hangs
+
+    interrupt(proc, timeout=timeout)
 
 
 def ping_pong(n: int, logs: Path) -> dict:
