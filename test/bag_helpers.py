@@ -113,15 +113,13 @@ class ContractPublisher:
             k += 1
 
 
-def record_contract_bag(node, bag: Path, log_dir: Path, duration: float = 2.0, rate: float = 200.0,
-                        topics=RECORDED):
-    """Record ``duration`` s of ContractPublisher through a bag_record process; returns the publisher
-    (its counts and messages), the recorder's exit code and the diagnostics counts it reported."""
+def watch_recorder(node) -> dict:
+    """The key/values of bag_record's latest /diagnostics status, kept up to date by a subscription of
+    ``node`` (the recorder reports its message counts per topic there)."""
     from diagnostic_msgs.msg import DiagnosticArray
 
     from gyropto_ros.io import contract
 
-    pub = ContractPublisher(node)
     reported = {}
 
     def on_diag(msg):
@@ -130,6 +128,18 @@ def record_contract_bag(node, bag: Path, log_dir: Path, duration: float = 2.0, r
                 reported.update({kv.key: kv.value for kv in s.values})
 
     node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diag, contract.DIAGNOSTICS_QOS)
+    return reported
+
+
+def record_contract_bag(node, bag: Path, log_dir: Path, duration: float = 2.0, rate: float = 200.0,
+                        topics=RECORDED):
+    """Record ``duration`` s of ContractPublisher through a bag_record process; returns the publisher
+    (its counts and messages), the recorder's exit code and the diagnostics counts it reported."""
+
+    from gyropto_ros.io import contract
+
+    pub = ContractPublisher(node)
+    reported = watch_recorder(node)
     patterns = "[" + ", ".join(topics) + "]"
     proc = start("bag_record", "--ros-args", "-p", f"output:={bag}", "-p", f"topics:={patterns}",
                  "-p", "diagnostics_period:=0.2", log_dir=log_dir)

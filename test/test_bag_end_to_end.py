@@ -6,7 +6,7 @@ bag_play's handshake, gives the same cc_command sequence (to 1e-9 N m s; why not
 import time
 
 import pytest
-from bag_helpers import context_in_domain, new_context, spin_until, start
+from bag_helpers import context_in_domain, new_context, spin_until, start, watch_recorder
 from ros_harness import interrupt, ros_arguments, wait_for_node
 
 from gyropto_ros.config import config_path
@@ -33,7 +33,6 @@ def last_status(diagnostics, node):
 @pytest.fixture(scope="module")
 def live_run(tmp_path_factory):
     import rclpy
-    from diagnostic_msgs.msg import DiagnosticArray
     from rclpy.node import Node
 
     tmp = tmp_path_factory.mktemp("e2e")
@@ -42,14 +41,7 @@ def live_run(tmp_path_factory):
     observer = Node("e2e_observer", context=context)
     sim_time = {"use_sim_time": True}
     procs = {}
-    recorded = {}
-
-    def on_diagnostics(msg):
-        for s in msg.status:
-            if s.name == "bag_record":
-                recorded.update({kv.key: kv.value for kv in s.values})
-
-    observer.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diagnostics, contract.DIAGNOSTICS_QOS)
+    recorded = watch_recorder(observer)
     try:
         procs["bag_record"] = start("bag_record", *ros_arguments({"output": str(bag), "diagnostics_period": 0.2}),
                                     log_dir=tmp)
