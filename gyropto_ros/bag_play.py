@@ -95,6 +95,7 @@ class BagPlayNode(Node):
         self.handshake_timeouts = 0
         self.executor_ = SingleThreadedExecutor(context=self.context)
         self.executor_.add_node(self)
+        self.stop = None  # the process's StopRequest (set by ``spin``): SIGINT/SIGTERM end the playback
         pace = "as fast as possible" if p["as_fast_as_possible"] else f"rate {p['rate']}"
         self.get_logger().info(f"playing {self.played} of {info.path} ({pace})")
 
@@ -112,15 +113,21 @@ class BagPlayNode(Node):
         if self.reply_writer is not None:
             self.reply_writer.write(self.reply_topic, info["received_timestamp"], data)
 
-    def close(self):
+    def close(self, reason: str = ""):
         if self.reply_writer is not None:
             self.reply_writer.close()
+
+    def _spin_once(self, timeout: float) -> None:
+        """One executor turn; raises StopRequested after SIGINT/SIGTERM (at most 50 ms late)."""
+        self.executor_.spin_once(timeout_sec=min(timeout, 0.05))
+        if self.stop is not None:
+            self.stop.check()
 
     def _spin_for(self, seconds: float) -> None:
         """Serve callbacks for ``seconds`` of wall time (at least once)."""
         end = time.monotonic() + seconds
         while True:
-            self.executor_.spin_once(timeout_sec=max(0.0, min(0.05, end - time.monotonic())))
+            self._spin_once(max(0.0, end - time.monotonic()))
             if time.monotonic() >= end:
                 return
 
@@ -134,7 +141,7 @@ class BagPlayNode(Node):
     def _handshake(self, before: int) -> None:
         deadline = time.monotonic() + self.p["handshake_timeout"]
         while self.replies <= before and time.monotonic() < deadline:
-            self.executor_.spin_once(timeout_sec=0.01)
+            self._spin_once(0.01)
         if self.replies <= before:
             self.handshake_timeouts += 1
 
@@ -173,7 +180,8 @@ class BagPlayNode(Node):
             + (f"; {self.handshake_timeouts} handshake timeouts" if self.handshake_topic else ""))
 
 
-def spin(node: BagPlayNode) -> None:
+def spin(node: BagPlayNode, stop) -> None:
+    node.stop = stop
     try:
         node.play()
     except bags.BagError as exc:

@@ -15,13 +15,12 @@ import time
 from datetime import datetime, timezone
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from gyropto_ros.config import ConfigError
 from gyropto_ros.io import bags, contract
 from gyropto_ros.io.node_support import declare, diagnostic_array, run_node, status
-from gyropto_ros.io.wait import SubscriptionPump
+from gyropto_ros.io.wait import subscription_pump
 
 
 class BagRecordNode(Node):
@@ -121,24 +120,21 @@ class BagRecordNode(Node):
         self.diagnostics.publish(diagnostic_array(self.get_clock().now().to_msg(), [
             status("bag_record", DiagnosticStatus.OK, f"recording {len(counts)} topics", values)]))
 
-    def close(self):
+    def close(self, reason: str = ""):
         self.writer.close()
         counts = self.writer.counts
         lines = ", ".join(f"{t}: {n}" for t, n in counts.items())
-        # the context is shut down by now (SIGINT): rosout is gone, print the closing line
-        print(f"[INFO] [bag_record]: closed {self.writer.path}: {sum(counts.values())} messages ({lines})",
-              flush=True)
+        self.get_logger().info(f"closed {self.writer.path}: {sum(counts.values())} messages ({lines})")
 
 
-def spin(node: BagRecordNode) -> None:
+def spin(node: BagRecordNode, stop) -> None:
     """The recorder's loop: discovery and diagnostics when due, otherwise wait on the subscriptions and
     drain every queued message (``io.wait.SubscriptionPump``, rebuilt when a topic is subscribed): rclpy's
     executor costs ~170 µs a call plus its per-callback overhead, several times the cost of writing a
     message, and that decides how far the recorder falls behind on a shared machine."""
-    context = node.context
-    pump, subs = None, ()
+    pump, subs = None, None
     next_discovery = next_diagnostics = time.monotonic()
-    while context.ok():
+    while True:
         now = time.monotonic()
         if now >= next_discovery:
             node.discover()
@@ -148,9 +144,8 @@ def spin(node: BagRecordNode) -> None:
             next_diagnostics = now + node.diagnostics_period
         if tuple(node.subscriptions) != subs:  # subscribed to a new topic (or the time source's /clock)
             subs = tuple(node.subscriptions)
-            pump = SubscriptionPump(context, subs)
+            pump = subscription_pump(node, subs, stop=stop)
         pump.spin_once(max(0.0, min(next_discovery, next_diagnostics) - time.monotonic()))
-    raise ExternalShutdownException()
 
 
 def main(args=None):

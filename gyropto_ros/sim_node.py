@@ -25,7 +25,7 @@ from std_msgs.msg import Float64
 
 from gyropto_ros.io import contract
 from gyropto_ros.io.node_support import declare, diagnostic_array, run_node, status
-from gyropto_ros.io.wait import SubscriptionPump
+from gyropto_ros.io.wait import subscription_pump
 from gyropto_ros.model.sim_core import NODE_KEY, SimConfig, build_core, parameter_defaults
 
 BUSY_WAIT = 3e-4  # s: real time spins the last bit before a deadline instead of sleeping through it
@@ -60,13 +60,12 @@ class SimNode(Node):
         self._pub_diagnostics = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS,
                                                       contract.DIAGNOSTICS_QOS)
         # subscriptions: callbacks only hand the value to the core
-        subscriptions = [
+        self._subscriptions = [
             self.create_subscription(PointStamped, contract.WAVE_ELEVATION, self._on_wave, contract.WAVE_STREAM),
             self.create_subscription(Float64, contract.CC_COMMAND, self._on_command, contract.COMMAND),
         ]
         self._next_diagnostics = time.monotonic()  # published from the loop (no timer to wait on)
-
-        self._pump = SubscriptionPump(self.context, subscriptions)  # the loop's spin_once (io/wait.py)
+        self._pump = None  # the loop's spin_once (io/wait.py), made by ``run`` with the stop request
         self._measured_msg = JointState(name=list(contract.JOINT_NAMES))
         self._truth_msg = JointState(name=list(contract.JOINT_NAMES))
         self.get_logger().info(
@@ -135,7 +134,9 @@ class SimNode(Node):
             pass
 
     # ---- the loops -----------------------------------------------------------------------------------------
-    def run(self) -> None:
+    def run(self, stop=None) -> None:
+        """The simulation, to ``duration``; SIGINT/SIGTERM (``stop``) end it between periods."""
+        self._pump = subscription_pump(self, self._subscriptions, stop=stop)
         self._wait_for_first_wave()
         self.core.warm_up()
         # Everything built so far (numpy, scipy, numba, the model) moves out of the collector's sight: a full
@@ -204,7 +205,7 @@ class SimNode(Node):
 
 
 def main(args=None):
-    return run_node(SimNode, args, spin=lambda node: node.run())
+    return run_node(SimNode, args, spin=lambda node, stop: node.run(stop))
 
 
 if __name__ == "__main__":

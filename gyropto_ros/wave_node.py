@@ -23,7 +23,6 @@ from std_msgs.msg import String
 from gyropto_ros.config import ConfigError, config_path
 from gyropto_ros.io import contract
 from gyropto_ros.io.node_support import declare, diagnostic_array, run_node, status
-from gyropto_ros.io.wait import NodePump
 from gyropto_ros.waves import DEFAULT_PRESET, MeasuredRecord, load_sea_state
 from gyropto_ros.waves.record import METHODS
 from gyropto_ros.waves.stream import NS, SampleStream
@@ -226,7 +225,7 @@ class WaveNode(Node):
 
 
 def main(args=None):
-    return run_node(WaveNode, args, spin=lambda node: NodePump(node).spin())
+    return run_node(WaveNode, args)
 
 
 if __name__ == "__main__":

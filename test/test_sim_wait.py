@@ -1,6 +1,7 @@
 """io.wait.SubscriptionPump, the simulator loop's spin_once: delivers every queued message, stops on shutdown."""
 
 import time
+from pathlib import Path
 
 import pytest
 
@@ -109,3 +110,147 @@ def test_node_pump_serves_subscriptions_in_turn_timers_and_services_like_the_exe
     executor.shutdown()
     client_node.destroy_node()
     node.destroy_node()
+
+
+def test_the_installed_rclpy_has_every_internal_the_lean_pumps_use():
+    from gyropto_ros.io.wait import RCLPY_CHECKED, installed_rclpy_version, rclpy_internals_problems
+
+    problems = rclpy_internals_problems()
+    assert not problems, (
+        f"rclpy {installed_rclpy_version()} changed internals that gyropto_ros/io/wait.py uses (checked against "
+        f"rclpy {RCLPY_CHECKED}); the nodes fall back to rclpy's executor until wait.py is adapted:\n  "
+        + "\n  ".join(problems))
+    assert installed_rclpy_version() == RCLPY_CHECKED, (
+        f"rclpy {installed_rclpy_version()} is installed, io/wait.py was checked against {RCLPY_CHECKED}: re-read "
+        "the internals listed in rclpy_internals_problems() in the new rclpy, then update RCLPY_CHECKED and the pin "
+        "in requirements.txt")
+    requirements = (Path(__file__).resolve().parent.parent / "requirements.txt").read_text()
+    assert f"ros-jazzy-rclpy[fastrtps]=={RCLPY_CHECKED}" in requirements
+
+
+def test_the_internals_check_names_what_is_missing(monkeypatch):
+    from rclpy.impl.implementation_singleton import rclpy_implementation
+
+    from gyropto_ros.io import wait
+
+    monkeypatch.delattr(rclpy_implementation.WaitSet, "get_ready_entities")
+    assert wait.rclpy_internals_problems() == ["rclpy_implementation.WaitSet.get_ready_entities is missing"]
+
+
+def _send_signal_soon(signum, delay=0.2):
+    import os
+    import threading
+
+    timer = threading.Timer(delay, os.kill, (os.getpid(), signum))
+    timer.start()
+    return timer
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+def test_a_signal_wakes_a_waiting_pump_at_once_and_stops_it_between_callbacks(signame):
+    import signal
+
+    import rclpy
+    from rclpy.qos import QoSProfile
+    from std_msgs.msg import Float64
+
+    from gyropto_ros.io.stop import StopRequest, StopRequested
+    from gyropto_ros.io.wait import NodePump, SubscriptionPump
+
+    stop = StopRequest()
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("stop_test", context=ctx)
+    try:
+        stop.attach(ctx)
+        sub = node.create_subscription(Float64, "stop_test", lambda m: None, QoSProfile(depth=10))
+        for pump in (SubscriptionPump(ctx, [sub], stop=stop), NodePump(node, stop=stop)):
+            stop.signal_name = None
+            _send_signal_soon(getattr(signal, signame))
+            t0 = time.monotonic()
+            with pytest.raises(StopRequested, match=signame):
+                for _ in range(10):
+                    pump.spin_once(5.0)
+            # woken by the guard condition, not by a timeout (NodePump's waits are at most 50 ms long)
+            assert time.monotonic() - t0 < 0.2 + (1.0 if isinstance(pump, SubscriptionPump) else 0.06)
+            assert ctx.ok(), "the context stays valid: the node still publishes on its way out"
+            pump.destroy()
+    finally:
+        stop.close()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+
+
+def test_node_pump_runs_a_queued_message_before_a_timer_due_in_the_same_wake_up():
+    """A watchdog that fell due while its node was stalled must first see the measurement that arrived."""
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Float64
+
+    from gyropto_ros.io.wait import NodePump
+
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("order_test", context=ctx)
+    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    order = []
+    node.create_subscription(Float64, "order_test", lambda m: order.append("message"), qos)
+    pub = node.create_publisher(Float64, "order_test", qos)
+    pump = NodePump(node)
+    try:
+        deadline = time.monotonic() + 5
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        pump.spin_once(0.0)  # the cold set (services) served: the next call only waits on the hot one
+        node.create_timer(0.05, lambda: order.append("timer"))
+        pub.publish(Float64(data=1.0))
+        time.sleep(0.2)  # the node "stalls": the timer falls due with the message queued
+        pump.spin_once(0.1)
+        assert order[:2] == ["message", "timer"], order
+    finally:
+        pump.destroy()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+
+
+def test_the_executor_fallback_serves_the_node_and_the_stop_request():
+    import signal
+
+    import rclpy
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    from std_msgs.msg import Float64
+
+    from gyropto_ros.io.stop import StopRequest, StopRequested
+    from gyropto_ros.io.wait import ExecutorPump, node_pump, subscription_pump
+
+    stop = StopRequest()
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("fallback_test", context=ctx)
+    try:
+        stop.attach(ctx)
+        qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+        got = []
+        sub = node.create_subscription(Float64, "fallback_test", lambda m: got.append(m.data), qos)
+        pub = node.create_publisher(Float64, "fallback_test", qos)
+        other = subscription_pump(node, [sub], stop=stop, lean=False)
+        assert isinstance(other, ExecutorPump)
+        other.destroy()
+        pump = node_pump(node, stop=stop, lean=False)
+        assert isinstance(pump, ExecutorPump)
+        deadline = time.monotonic() + 5
+        while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        pub.publish(Float64(data=3.0))
+        deadline = time.monotonic() + 5
+        while not got and time.monotonic() < deadline:
+            pump.spin_once(0.05)
+        assert got == [3.0]
+        _send_signal_soon(signal.SIGTERM, 0.1)
+        with pytest.raises(StopRequested, match="SIGTERM"):
+            pump.spin()
+    finally:
+        stop.close()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)

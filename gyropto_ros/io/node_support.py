@@ -5,43 +5,103 @@ from __future__ import annotations
 
 import faulthandler
 import sys
+import traceback
+from pathlib import Path
 from typing import Any, Callable, Mapping
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.executors import ExternalShutdownException
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from gyropto_ros.config import ConfigError
+from gyropto_ros.io.stop import StopRequest, StopRequested
 
+RCLError = _rclpy.RCLError
+EXIT_ERROR = 1
 EXIT_BAD_PARAMETERS = 2
 
 
-def run_node(factory: Callable[[], Node], args=None, spin: Callable[[Node], None] | None = None) -> int:
-    """rclpy.init → build the node → spin → clean shutdown. A ConfigError while building the node is a
-    refusal to start: its message goes to stderr and the exit code is 2. SIGINT exits 0. A crash in native
-    code prints the Python stack of every thread to stderr (faulthandler) before the process dies."""
+def run_node(factory: Callable[[], Node], args=None, spin: Callable[[Node, StopRequest], None] | None = None
+             ) -> int:
+    """rclpy.init → build the node → ``spin(node, stop)`` → an orderly exit, in that order on every path.
+
+    SIGINT and SIGTERM are taken from rclpy (``io.stop.StopRequest``): they end the spin between callbacks,
+    then the node's ``close(reason)`` runs (the controller commands the safe c_c and waits for it to be
+    acknowledged), the node is destroyed and only then the context shut down. A ConfigError while building
+    the node, or malformed ROS arguments, is a refusal to start: the message goes to stderr and the exit code
+    is 2. A signal exits 0. An exception anywhere else (a callback's bug) is reported in one line naming where
+    it was raised, the node still closes, and the exit code is 1. A crash in native code prints the Python
+    stack of every thread to stderr (faulthandler) before the process dies."""
     faulthandler.enable()
-    rclpy.init(args=args)
+    stop = StopRequest()
+    try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    except RCLError as exc:  # malformed --ros-args (rcl says which)
+        print(f"[FATAL] {exc}", file=sys.stderr, flush=True)
+        stop.close()
+        return EXIT_BAD_PARAMETERS
+    stop.attach(rclpy.get_default_context())
     node = None
-    code = 0
+    code, reason = 0, "exit"
     try:
         node = factory()
-        (spin or rclpy.spin)(node)
+        (spin or _spin_node)(node, stop)
     except ConfigError as exc:
         print(f"[FATAL] {exc}", file=sys.stderr, flush=True)
-        code = EXIT_BAD_PARAMETERS
+        code, reason = EXIT_BAD_PARAMETERS, "bad parameters"
+    except StopRequested as exc:
+        reason = str(exc)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        reason = "shutdown"
+    except Exception as exc:  # noqa: BLE001 - any bug: report it once, then leave as safely as on a signal
+        code, reason = EXIT_ERROR, f"{type(exc).__name__} at {_where(exc)}"
+        text = f"stopping on {type(exc).__name__}: {exc} (raised at {_where(exc)})"
+        if node is not None:
+            node.get_logger().error(text)
+        else:
+            print(f"[FATAL] {text}", file=sys.stderr, flush=True)
     finally:
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:
-                close()
+                try:
+                    close(reason)
+                except Exception as exc:  # noqa: BLE001 - the node must still be destroyed
+                    node.get_logger().error(f"close: {type(exc).__name__}: {exc} (raised at {_where(exc)})")
+                    code = code or EXIT_ERROR
             node.destroy_node()
+        stop.close(restore=False)
         if rclpy.ok():
             rclpy.shutdown()
     return code
+
+
+def destroy_lifecycle_state_machine(node) -> None:
+    """Destroy what rclpy's ``LifecycleNode.destroy_node`` leaves behind: its rcl lifecycle state machine, which
+    holds the rcl node. Left alone, the node and its DDS participant outlive ``rclpy.shutdown`` until the
+    interpreter exits, where Fast DDS's static destructors tear the participant down and now and then crash
+    in its shared-memory transport (SIGSEGV at exit; docs/benchmarks.md, "Exit drill")."""
+    machine = getattr(node, "_state_machine", None)
+    if machine is not None:
+        machine.destroy_when_not_in_use()
+
+
+def _spin_node(node: Node, stop: StopRequest) -> None:
+    from gyropto_ros.io.wait import node_pump
+
+    node_pump(node, stop=stop).spin()
+
+
+def _where(exc: BaseException) -> str:
+    """``file:line in function`` of the innermost frame that raised ``exc``."""
+    frames = traceback.extract_tb(exc.__traceback__)
+    if not frames:
+        return "unknown"
+    f = frames[-1]
+    return f"{Path(f.filename).name}:{f.lineno} in {f.name}"
 
 
 def declare(node: Node, defaults: Mapping[str, Any]) -> dict[str, Any]:

@@ -40,6 +40,8 @@ def ros_arguments(params: Mapping[str, object] | None = None, params_files: Iter
     for key, value in (params or {}).items():
         if isinstance(value, bool):
             text = "true" if value else "false"
+        elif isinstance(value, str) and value == "":
+            text = "''"  # an empty YAML string: `name:=` alone is refused by rcl
         elif isinstance(value, (list, tuple)):
             text = "[" + ", ".join(repr(v) if isinstance(v, str) else str(v) for v in value) + "]"
         else:
