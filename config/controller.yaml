@@ -8,6 +8,8 @@
     command_output: float64          # float64 (std_msgs/Float64) | float64_multi_array (ros2_control)
     command_topic: ""                # "" = coupling/cc_command; e.g. /coupling_controller/commands
     watchdog_period: 0.02            # [s] watchdog timer period
+    safe_ack_timeout: 3.5            # [s] on deactivate/exit: wait this long for the safe c_c to be acknowledged
+                                     #     (> Fast DDS's 3 s heartbeat: see docs/rig.md)
     # --- coupling range and defaults [N m s] ---
     coupling_cc_min: 0.005           # PLACEHOLDER hardware range of the magnetic coupling
     coupling_cc_max: 0.2             # PLACEHOLDER

@@ -26,14 +26,20 @@ import math
 
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
 from gyropto_ros.config import ConfigError
 from gyropto_ros.control import Controller, ControllerConfig
 from gyropto_ros.control.config import COMMAND_OUTPUTS, NODE_PARAMETERS, node_parameters
 from gyropto_ros.io import contract
-from gyropto_ros.io.node_support import declare, diagnostic_array, run_node, status
-from gyropto_ros.io.wait import NodePump
+from gyropto_ros.io.node_support import (
+    declare,
+    destroy_lifecycle_state_machine,
+    diagnostic_array,
+    run_node,
+    status,
+)
 
 Float64 = importlib.import_module("std_msgs.msg").Float64
 Float64MultiArray = importlib.import_module("std_msgs.msg").Float64MultiArray
@@ -56,9 +62,10 @@ def _validate_node_parameters(values: dict, where: str) -> None:
     if values["command_output"] not in COMMAND_OUTPUTS:
         raise ConfigError(f"command_output = {values['command_output']!r}{where}: must be one of "
                           f"{', '.join(COMMAND_OUTPUTS)}")
-    period = values["watchdog_period"]
-    if not (isinstance(period, float) and math.isfinite(period) and period > 0):
-        raise ConfigError(f"watchdog_period = {period!r}{where}: must be > 0")
+    for key in ("watchdog_period", "safe_ack_timeout"):
+        value = values[key]
+        if not (isinstance(value, float) and math.isfinite(value) and value > 0):
+            raise ConfigError(f"{key} = {value!r}{where}: must be > 0 s")
 
 
 class ControllerNode(LifecycleNode):
@@ -124,8 +131,7 @@ class ControllerNode(LifecycleNode):
         self.active = False
         self.timer.cancel()
         self.diagnostics_timer.cancel()
-        self.publish_command(self.config.coupling_cc_safe)  # publishers are still active here
-        self.publish_diagnostics("deactivated: safe c_c commanded", force_level=DiagnosticStatus.WARN)
+        self.command_safe("deactivated")  # publishers are still active here
         return super().on_deactivate(state)
 
     def on_cleanup(self, state) -> TransitionCallbackReturn:
@@ -135,8 +141,8 @@ class ControllerNode(LifecycleNode):
 
     def on_shutdown(self, state) -> TransitionCallbackReturn:
         if self.active:
-            self.publish_command(self.config.coupling_cc_safe)
             self.active = False
+            self.command_safe("lifecycle shutdown")
         self._destroy_entities()
         return TransitionCallbackReturn.SUCCESS
 
@@ -153,13 +159,37 @@ class ControllerNode(LifecycleNode):
                 self.destroy_lifecycle_publisher(pub)
         self.pub_command = self.pub_estimate = self.pub_diagnostics = None
 
-    def close(self):
-        """Called by run_node on exit: leave the coupling at the safe value if we still can."""
-        if self.active and self.pub_command is not None:
-            try:
-                self.publish_command(self.config.coupling_cc_safe)
-            except Exception:  # the context may already be shut down (SIGINT)
-                pass
+    def destroy_node(self) -> None:
+        super().destroy_node()
+        destroy_lifecycle_state_machine(self)
+
+    def close(self, reason: str) -> None:
+        """Called by run_node on every exit (signal, error), while the context is still valid: an active
+        controller leaves the coupling at the safe value, delivered. An inactive one already did so when it
+        was deactivated."""
+        if self.active:
+            self.active = False
+            self.command_safe(f"exit ({reason})")
+
+    def command_safe(self, why: str) -> bool:
+        """Publish the safe c_c and wait until every reliable subscriber acknowledged it, at most
+        ``safe_ack_timeout`` s; says so in the log and on /diagnostics. True when delivered."""
+        cc = self.config.coupling_cc_safe
+        self.publish_command(cc)
+        readers = self.pub_command.get_subscription_count()
+        timeout = self.params["safe_ack_timeout"]
+        delivered = readers > 0 and self.pub_command.wait_for_all_acked(Duration(seconds=timeout))
+        if delivered:
+            text, level = f"{why}: safe c_c {cc:g} N m s commanded, acknowledged by {readers} subscriber(s)", "info"
+        elif readers == 0:
+            text, level = f"{why}: safe c_c {cc:g} N m s commanded, but no subscriber is listening", "warning"
+        else:
+            text, level = (f"{why}: safe c_c {cc:g} N m s commanded, NOT acknowledged within {timeout:g} s by "
+                           f"{readers} subscriber(s)"), "error"
+        getattr(self.get_logger(), level)(text)
+        self.publish_diagnostics(text, force_level=DiagnosticStatus.ERROR if level == "error"
+                                 else DiagnosticStatus.WARN)
+        return delivered
 
     # -- parameters at run time ----------------------------------------------------------------------
     def on_set_parameters(self, params) -> SetParametersResult:
@@ -257,8 +287,7 @@ class ControllerNode(LifecycleNode):
 
 
 def main(args=None):
-    # NodePump: the executor's dispatch on one reused wait set (rclpy's spin_once costs ~170 µs a call)
-    return run_node(ControllerNode, args, spin=lambda node: NodePump(node).spin())
+    return run_node(ControllerNode, args)
 
 
 if __name__ == "__main__":

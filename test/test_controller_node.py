@@ -103,8 +103,11 @@ def context(ros_module_context):
 @pytest.fixture(scope="module")
 def controller(context, tmp_path_factory):
     log = tmp_path_factory.mktemp("controller")
+    # watchdog_timeout 0.5 s: the lockstep tests below count one command per measurement, and a 2-core machine
+    # that stalls this process for ~100 ms would otherwise (rightly) trip the 0.1 s watchdog in between
     proc = start("controller_node", *ros_arguments({"coupling_cc_nominal": 0.1, "coupling_cc_rate_max": 1.0,
-                                                          "law_speed_exponent": 0.0, "law_deficit_gain": 0.0}),
+                                                          "law_speed_exponent": 0.0, "law_deficit_gain": 0.0,
+                                                          "watchdog_timeout": 0.5}),
                  log_dir=log)
     assert seen(context, proc), (log / "controller_node.log").read_text()
     rig = Rig(context)

@@ -1,13 +1,22 @@
-"""Each executable starts as `ros2 run` would start it, is a live node in the graph, and exits on SIGINT."""
+"""Each executable starts as `ros2 run` would start it, is a live node in the graph, and exits cleanly on
+SIGINT and SIGTERM: exit code 0, no traceback, and its node gone from the graph before the process ends."""
+
+import signal
+import subprocess
+import sys
+import time
 
 import pytest
 from ros_harness import interrupt, start, wait_for_node
 
 pytestmark = pytest.mark.ros
 
+NODES = ["sim_node", "controller_node", "wave_node"]
 
-@pytest.mark.parametrize("name", ["sim_node", "controller_node", "wave_node"])
-def test_executable_reaches_the_graph_and_exits_cleanly_on_sigint(name, ros_context, tmp_path):
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("name", NODES)
+def test_executable_reaches_the_graph_and_exits_cleanly_on_a_signal(name, signame, ros_context, tmp_path):
     from rclpy.node import Node
 
     observer = Node("observer_" + name, context=ros_context)
@@ -16,10 +25,56 @@ def test_executable_reaches_the_graph_and_exits_cleanly_on_sigint(name, ros_cont
         seen = wait_for_node(observer, name, proc=proc)
         log = lambda: (tmp_path / f"{name}.log").read_text(errors="replace")  # noqa: E731
         assert seen, f"{name} never appeared in the ROS graph; its log:\n{log()}"
-        code, seconds = interrupt(proc, timeout=5.0)
-        assert code == 0, f"{name} exit code {code} after SIGINT; log:\n{log()}"
-        assert seconds < 5.0
+        t0 = time.monotonic()
+        proc.send_signal(getattr(signal, signame))
+        code, _ = interrupt(proc, timeout=10.0)  # already signalled: interrupt only waits (and kills a hang)
+        seconds = time.monotonic() - t0
+        assert code == 0, f"{name} exit code {code} after {signame}; log:\n{log()}"
+        assert "Traceback" not in log() and "Fatal Python error" not in log(), log()
+        assert seconds < 5.0, seconds
     finally:
         if proc.poll() is None:
             proc.kill()
+        observer.destroy_node()
+
+
+# main() returns, then the process lingers: its node must already have left the graph (a node left alive
+# is torn down by the middleware's static destructors during exit(), where Fast DDS crashed now and then)
+LINGER = """
+import sys, time, importlib
+code = importlib.import_module("gyropto_ros." + sys.argv[1]).main()
+print("main returned", code, flush=True)
+time.sleep(6.0)
+"""
+
+
+@pytest.mark.parametrize("name", ["controller_node", "wave_node"])
+def test_a_stopped_node_leaves_the_graph_before_its_process_exits(name, ros_context):
+    from rclpy.node import Node
+
+    from gyropto_ros.io.processes import wait_for_node as wait_in_graph
+
+    observer = Node("linger_observer_" + name, context=ros_context)
+    proc = subprocess.Popen([sys.executable, "-c", LINGER, name], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, start_new_session=True)
+    try:
+        assert wait_in_graph(observer, name, proc=proc), proc.stdout.read() if proc.poll() is not None else ""
+        proc.send_signal(signal.SIGINT)
+        lines = []
+        for line in proc.stdout:
+            lines.append(line)
+            if line.startswith("main returned"):
+                break
+        assert lines and lines[-1].strip() == "main returned 0", "".join(lines)
+        deadline = time.monotonic() + 4.0
+        gone = False
+        while time.monotonic() < deadline and not gone:
+            observer_names = observer.get_node_names_and_namespaces()
+            gone = (name, "/gyropto") not in observer_names
+            time.sleep(0.05)
+        assert gone, f"{name} is still in the graph {4.0} s after its main() returned"
+        assert proc.poll() is None, "the check must run while the process is still alive"
+    finally:
+        proc.kill()
+        proc.wait()
         observer.destroy_node()

@@ -30,6 +30,7 @@ NODE_PARAMETERS: dict[str, Any] = {
     "command_output": "float64",
     "command_topic": "",  # "" = the contract's coupling/cc_command; e.g. /coupling_controller/commands
     "watchdog_period": 0.02,
+    "safe_ack_timeout": 3.5,
 }
 
 
