@@ -39,7 +39,8 @@ setup() {
   export AMENT_PREFIX_PATH="$VIRTUAL_ENV${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
   # Rebuild only when a packaged file changed since the last build.
   if [ ! -f "$stamps/build" ] || [ ! -f install/setup.bash ] || \
-     [ -n "$(find package.xml setup.py setup.cfg resource gyropto_ros config launch -newer "$stamps/build" -type f 2>/dev/null | head -n 1)" ]; then
+     [ -n "$(find package.xml setup.py setup.cfg resource gyropto_ros config launch -newer "$stamps/build" -type f \
+             -not -path '*/__pycache__/*' 2>/dev/null | head -n 1)" ]; then
     echo "[setup] colcon build"
     colcon build --packages-select gyropto_ros --event-handlers console_cohesion- >log/colcon_build.txt 2>&1 \
       || { mkdir -p log; cat log/colcon_build.txt >&2; echo "run.sh: colcon build failed" >&2; exit 1; }

@@ -12,6 +12,8 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 BENCH = Path(__file__).resolve().parent.parent / "bench" / "bench_closed_loop.py"
 NODES = ("sim_node", "controller_node", "wave_node")
+RATE = 200.0  # [Hz] the bench's control rate
+PERIOD_MS = 1e3 / RATE
 
 
 def _positive(x) -> bool:
@@ -34,11 +36,22 @@ def test_bench_closed_loop_quick_reports_lockstep_and_real_time_figures_of_the_r
         assert _positive(rt[key]), (key, rt[key])
     assert rt["round_trip_p50_ms"] <= rt["round_trip_p99_ms"]
     assert rt["answered"] > 0.8 * rt["samples"] > 0
-    assert math.isfinite(rt["lateness_p99_ms"]) and rt["lateness_p99_ms"] >= 0 and rt["deadline_misses"] >= 0
+    # the sim's pacing figures, whole run: a period is missed when its publication is more than one period late
+    periods = (rt["warmup"] + rt["duration"]) * RATE
+    assert 0.0 <= rt["lateness_p99_ms"] <= rt["lateness_max_ms"] < 1e3 * (rt["warmup"] + rt["duration"])
+    assert rt["deadline_misses"] <= 0.25 * periods, rt["deadline_misses"]  # a loop that fell behind misses all
+    if rt["deadline_misses"]:
+        assert rt["lateness_max_ms"] > PERIOD_MS - 0.001
+    else:
+        assert rt["lateness_max_ms"] <= PERIOD_MS + 0.001
     floor = result["contract_floor"]  # the contract's traffic without computation, measured in the same run
     assert floor["periods"] == 500 and _positive(floor["periods_per_s"])
     assert _positive(lock["fraction_of_contract_floor"])
     canary = rt["canary"]  # the machine's own wake-up stalls during the run
-    assert canary["sleeps"] > 1000 and canary["overruns_over_period"] >= 0 and canary["max_ms"] >= 0
+    assert canary["sleeps"] > 1000 and canary["overruns_over_period"] <= canary["sleeps"] // 10
+    if canary["overruns_over_period"]:  # an overrun is a 1 ms sleep that took more than one period
+        assert canary["max_ms"] > PERIOD_MS and canary["missed_periods"] >= canary["overruns_over_period"]
+    else:
+        assert canary["max_ms"] == 0.0 and canary["missed_periods"] == 0
     assert "| lockstep 200 Hz" in r.stdout and "| real time 200 Hz" in r.stdout
     assert "| contract traffic, no computation" in r.stdout and "machine stalls (canary" in r.stdout

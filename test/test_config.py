@@ -12,10 +12,17 @@ def test_number_error_names_key_value_file_and_range():
         number({"coupling_cc_max": -1.0}, "coupling_cc_max", "config/controller.yaml", gt=0)
 
 
-@pytest.mark.parametrize("value", [float("nan"), float("inf"), "abc", True, None])
-def test_number_rejects_non_finite_or_non_numbers(value):
-    with pytest.raises(ConfigError, match="k"):
+@pytest.mark.parametrize("value, message", [
+    (float("nan"), "k = nan in f.yaml: must be finite"),
+    (float("inf"), "k = inf in f.yaml: must be finite"),
+    ("abc", "k = 'abc' in f.yaml: must be a number"),
+    (True, "k = True in f.yaml: must be a number"),  # a YAML boolean is not a number
+    (None, "'k' missing in f.yaml"),
+])
+def test_number_rejects_non_finite_or_non_numbers_with_the_exact_reason(value, message):
+    with pytest.raises(ConfigError) as err:
         number({"k": value}, "k", "f.yaml")
+    assert str(err.value) == message
 
 
 def test_missing_file_and_bad_yaml_are_config_errors(tmp_path):

@@ -1,6 +1,7 @@
 """The repository is one ament_python package that colcon and the ament index see as such."""
 
 import ast
+import re
 import os
 import shutil
 import subprocess
@@ -50,10 +51,21 @@ def test_tooling_file_present(name):
     assert (ROOT / name).is_file()
 
 
-def test_ci_runs_the_readme_test_command():
-    readme = (ROOT / "README.md").read_text()
+def test_ci_runs_the_test_command_and_the_readme_documents_only_commands_that_exist():
     ci = (ROOT / ".ci" / "run").read_text()
-    assert "./run.sh test" in readme.split("\n## ")[0], "the README must open with the test command"
-    assert "./run.sh demo" in readme.split("\n## ")[0], "the README must open with the main-job command"
     commands = [line for line in ci.splitlines() if line.strip() and not line.lstrip().startswith("#")]
     assert commands[-1].strip() == "exec ./run.sh test", commands
+    run_sh = (ROOT / "run.sh").read_text()
+    verbs = set(re.findall(r"^  ([a-z]+)\)", run_sh, flags=re.M))
+    assert {"demo", "test", "setup", "shell", "gyropto"} <= verbs, verbs
+    readme = (ROOT / "README.md").read_text()
+    used = set(re.findall(r"^\./run\.sh ([a-z]+)", readme, flags=re.M))
+    assert {"demo", "test"} <= used and used <= verbs, (used, verbs)
+
+
+def test_the_test_command_fails_when_pytest_collects_nothing():
+    """pytest exits 5 when no test was collected; ``./run.sh test`` must turn that into a failure."""
+    r = subprocess.run(["./run.sh", "test", "-q", "-k", "no_test_is_named_like_this_one"], cwd=ROOT,
+                       capture_output=True, text=True, timeout=240)
+    assert r.returncode == 1, (r.returncode, r.stdout[-2000:], r.stderr[-2000:])
+    assert "pytest collected no tests" in r.stderr

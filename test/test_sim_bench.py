@@ -22,5 +22,11 @@ def test_bench_sim_smoke_reports_ping_pong_lockstep_and_real_time_figures():
     assert 195 <= lock["samples"] <= 201 and lock["command_timeouts"] <= 2
     assert lock["real_time_factor"] > 0.2 and 0 < lock["fraction_of_ping_pong"] < 1.5
     assert 390 <= rt["samples"] <= 401 and 0.8 < rt["real_time_factor"] < 1.05  # paced by the wall clock
-    assert rt["lateness_p99_ms"] >= 0 and rt["deadline_misses"] >= 0
+    # pacing figures: a period is missed when its publication is more than one period (5 ms) late
+    assert 0.0 <= rt["lateness_p99_ms"] <= rt["lateness_max_ms"] < 1e3 * rt["duration"]
+    assert rt["deadline_misses"] <= 0.25 * rt["samples"], rt["deadline_misses"]  # fell behind: all missed
+    if rt["deadline_misses"]:
+        assert rt["lateness_max_ms"] > 5.0 - 0.001
+    else:
+        assert rt["lateness_max_ms"] <= 5.0 + 0.001
     assert "| lockstep 200 Hz |" in r.stdout and "| real time 200 Hz" in r.stdout
