@@ -9,7 +9,7 @@ started through the ament index by :class:`gyropto_ros.io.closed_loop.ClosedLoop
 1. **bare rclpy ping-pong** between two processes, measured in the same run (``bench_sim.ping_pong``): the
    limit of any lockstep loop of rclpy processes.
 2. **contract floor**: the same lockstep exchange with no model, estimator or law (``contract_floor``): this
-   process publishes what the sim publishes per period (joint_states, /clock, sim/truth, power, cc_applied,
+   process publishes what the sim publishes per period (joint_states with the coupling entry, /clock, sim/truth, power,
    contract QoS) and waits for the command; child processes take what the controller and the wave node take
    (/clock through use_sim_time) and answer with a command and an estimate. Its rate is the ceiling of a
    loop of rclpy processes with the contract's traffic: lockstep is also reported as a fraction of it.
@@ -116,7 +116,7 @@ def _floor_node(name: str, sim_time: bool):
 
 
 def role_floor_controller() -> int:
-    """The controller's traffic, nothing else: takes joint_states, cc_applied and (use_sim_time) /clock;
+    """The controller's traffic, nothing else: takes joint_states and (use_sim_time) /clock;
     answers each joint_states with a Float64 command and a JointState estimate; NodePump like the node."""
     import rclpy
     from sensor_msgs.msg import JointState
@@ -128,16 +128,15 @@ def role_floor_controller() -> int:
     node = _floor_node("floor_controller", sim_time=True)
     command = node.create_publisher(Float64, contract.CC_COMMAND, contract.COMMAND)
     estimate_pub = node.create_publisher(JointState, contract.CONTROLLER_ESTIMATE, contract.MEASUREMENT_PUBLISH)
-    estimate = JointState(name=["spin_axis", "flywheel", "slip"])
+    estimate = JointState(name=["spin_axis", "flywheel", "slip", "coupling"])
 
     def on_joint_states(msg):
         command.publish(Float64(data=msg.position[0]))
         estimate.header.stamp = msg.header.stamp
-        estimate.position, estimate.velocity, estimate.effort = [0.0] * 3, msg.velocity[:3], msg.effort[:3]
+        estimate.position, estimate.velocity, estimate.effort = [0.0] * 4, msg.velocity[:4], msg.effort[:4]
         estimate_pub.publish(estimate)
 
     node.create_subscription(JointState, contract.JOINT_STATES, on_joint_states, contract.MEASUREMENT_SUBSCRIBE)
-    node.create_subscription(Float64, contract.CC_APPLIED, lambda m: None, contract.MEASUREMENT_SUBSCRIBE)
     try:
         NodePump(node).spin()
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
@@ -161,7 +160,8 @@ def role_floor_wave() -> int:
 
 def contract_floor(periods: int, logs: Path) -> dict:
     """Lockstep over the contract's messages with no model, estimator or law: this process publishes what the
-    sim publishes per period (joint_states, /clock, sim/truth, generator power, cc_applied, the same QoS) and
+    sim publishes per period (joint_states and sim/truth with the coupling entry, /clock, generator power, the
+    same QoS) and
     waits for the command (SubscriptionPump, as the sim); children stand in for the controller and the wave
     node's /clock. Periods per second = the ceiling of a lockstep loop of rclpy processes with this traffic."""
     import numpy as np
@@ -181,13 +181,13 @@ def contract_floor(periods: int, logs: Path) -> dict:
     pubs = {"js": node.create_publisher(JointState, contract.JOINT_STATES, contract.MEASUREMENT_PUBLISH),
             "clock": node.create_publisher(Clock, contract.CLOCK, contract.CLOCK_QOS),
             "truth": node.create_publisher(JointState, contract.SIM_TRUTH, contract.MEASUREMENT_PUBLISH),
-            "power": node.create_publisher(Float64, contract.GENERATOR_POWER, contract.MEASUREMENT_PUBLISH),
-            "applied": node.create_publisher(Float64, contract.CC_APPLIED, contract.MEASUREMENT_PUBLISH)}
+            "power": node.create_publisher(Float64, contract.GENERATOR_POWER, contract.MEASUREMENT_PUBLISH)}
     got = []
     sub = node.create_subscription(Float64, contract.CC_COMMAND, lambda m: got.append(m.data), contract.COMMAND)
     pump = SubscriptionPump(ctx, [sub])
-    js, truth = JointState(name=list(contract.JOINT_NAMES)), JointState(name=list(contract.JOINT_NAMES))
-    x = np.linspace(0.1, 0.5, 5)
+    names = [*contract.JOINT_NAMES, contract.COUPLING]
+    js, truth = JointState(name=names), JointState(name=names)
+    x = np.linspace(0.1, 0.6, 6)
 
     def period(k: int) -> None:
         t = Clock().clock
@@ -200,7 +200,6 @@ def contract_floor(periods: int, logs: Path) -> dict:
         truth.position = truth.velocity = truth.effort = (x - k).tolist()
         pubs["truth"].publish(truth)
         pubs["power"].publish(Float64(data=float(k)))
-        pubs["applied"].publish(Float64(data=0.01))
         deadline = time.monotonic() + FLOOR_REPLY_TIMEOUT
         while not got:  # joint_states is taken best effort: a lost one costs a timeout, as in the sim
             if time.monotonic() > deadline:

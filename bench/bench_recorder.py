@@ -4,7 +4,7 @@
 - ``writer_rate``: the bag writer alone (``io.bags.BagWriter``, rosbags MCAP), serialized
   sensor_msgs/JointState of the contract's five joints, messages per second;
 - ``record_200hz``: a ``bag_record`` process recording a lockstep-like load (joint_states, sim/truth,
-  controller/estimate, generator/power, cc_applied, cc_command at 200 Hz each) published by this
+  controller/estimate, generator/power, cc_command at 200 Hz each) published by this
   process for ``--duration`` s: messages lost (bag count vs published count) and the recorder's CPU
   use (user + system time over the recording, from /proc);
 - ``record_burst``: the same recorder against joint_states at ``--burst-rate`` Hz: lost messages.
@@ -122,12 +122,13 @@ def main(argv=None) -> int:
     from gyropto_ros.io import contract
 
     def joint_state():
-        return JointState(name=list(contract.JOINT_NAMES), position=[0.1] * 5, velocity=[1.0] * 5, effort=[0.0] * 5)
+        return JointState(name=[*contract.JOINT_NAMES, contract.COUPLING], position=[0.1] * 6, velocity=[1.0] * 6,
+                          effort=[0.0] * 6)
 
     load = {contract.JOINT_STATES: joint_state(), contract.SIM_TRUTH: joint_state(),
-            contract.CONTROLLER_ESTIMATE: JointState(name=["spin_axis", "flywheel", "slip"], velocity=[1.0] * 3,
-                                                     effort=[0.1] * 3),
-            contract.GENERATOR_POWER: Float64(data=1.0), contract.CC_APPLIED: Float64(data=0.5),
+            contract.CONTROLLER_ESTIMATE: JointState(name=["spin_axis", "flywheel", "slip", "coupling"],
+                                                     velocity=[1.0] * 4, effort=[0.1] * 4),
+            contract.GENERATOR_POWER: Float64(data=1.0),
             contract.CC_COMMAND: Float64(data=0.5)}
     import multiprocessing
 

@@ -87,7 +87,7 @@ def role_responder(out: Path) -> int:
 
     def on_diagnostics(msg):
         for s in msg.status:
-            if "sim_node" in s.name:
+            if s.name.rsplit("/", 1)[-1] == "sim_node":
                 diagnostics.update({kv.key: kv.value for kv in s.values})
 
     node.create_subscription(JointState, contract.JOINT_STATES, on_joint_states, contract.MEASUREMENT_SUBSCRIBE)

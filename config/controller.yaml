@@ -7,9 +7,10 @@
     joint_names: [float_pitch, float_yaw, ring, spin_axis, flywheel]  # the rig's names, contract order
     command_output: float64          # float64 (std_msgs/Float64) | float64_multi_array (ros2_control)
     command_topic: ""                # "" = coupling/cc_command; e.g. /coupling_controller/commands
-    watchdog_period: 0.02            # [s] watchdog timer period
     safe_ack_timeout: 3.5            # [s] on deactivate/exit: wait this long for the safe c_c to be acknowledged
-                                     #     (> Fast DDS's 3 s heartbeat: see docs/rig.md)
+                                     #     (0.1 s with config/fastdds_profiles.xml, up to 3 s without: docs/rig.md)
+    cc_applied_joint: coupling       # joint_states entry whose effort is the applied c_c; "" = the rig never reports it
+    stamp_source: header             # header | arrival: judge stamps from header.stamp, or stamp on arrival
     # --- coupling range and defaults [N m s] ---
     coupling_cc_min: 0.005           # PLACEHOLDER hardware range of the magnetic coupling
     coupling_cc_max: 0.2             # PLACEHOLDER
@@ -31,6 +32,15 @@
     # --- watchdog and time [s] ---
     watchdog_timeout: 0.1            # stale after this long without a measurement
     time_jump_forward: 1.0           # a forward gap beyond this re-initialises the estimator
+    clock_step_tolerance: 0.25       # stamps advancing this much more than their arrival: the driver's clock stepped
+    # --- encoder consistency (docs/control.md, "Faults") ---
+    max_acceleration: 5000.0         # [rad/s²] PLACEHOLDER a sample implying more (after the last good ones): outlier
+    outlier_counts: 8                # [counts] ... and departing by more than this (quantisation at high rates)
+    fault_outliers: 3                # outliers of one encoder within fault_window samples: encoder fault, safe c_c
+    fault_window: 50                 # [samples]
+    fault_recovery_samples: 100      # consecutive consistent samples that end a fault
+    recovery_sigma: 6.0              # [σ] consistent = no outlier and a flywheel innovation below this
+    adaptation_window: 20            # [samples] time constant of the spin-axis process-noise adaptation
     # --- estimator: encoders ---
     counts_per_rev: 4096.0           # PLACEHOLDER encoder resolution (spin axis, flywheel)
     encoder_noise: 1.0e-4            # [rad] PLACEHOLDER noise on top of quantisation

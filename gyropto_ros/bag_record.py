@@ -118,7 +118,8 @@ class BagRecordNode(Node):
         counts = self.writer.counts
         values = {"bag": str(self.writer.path), "messages": sum(counts.values()), **counts}
         self.diagnostics.publish(diagnostic_array(self.get_clock().now().to_msg(), [
-            status("bag_record", DiagnosticStatus.OK, f"recording {len(counts)} topics", values)]))
+            status(self.get_fully_qualified_name(), DiagnosticStatus.OK, f"recording {len(counts)} topics",
+                   values)]))
 
     def close(self, reason: str = ""):
         self.writer.close()

@@ -21,35 +21,36 @@ the law: docs/control.md.
 from __future__ import annotations
 
 import gc
-import importlib
 import math
 
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Float64MultiArray
 
 from gyropto_ros.config import ConfigError
 from gyropto_ros.control import Controller, ControllerConfig
-from gyropto_ros.control.config import COMMAND_OUTPUTS, NODE_PARAMETERS, node_parameters
+from gyropto_ros.control.config import COMMAND_OUTPUTS, NODE_PARAMETERS, STAMP_SOURCES, node_parameters
 from gyropto_ros.io import contract
+from gyropto_ros.io.convert import joint_effort, joint_positions, stamp_seconds
 from gyropto_ros.io.node_support import (
     declare,
     destroy_lifecycle_state_machine,
+    log_at,
     diagnostic_array,
     run_node,
     status,
 )
 
-Float64 = importlib.import_module("std_msgs.msg").Float64
-Float64MultiArray = importlib.import_module("std_msgs.msg").Float64MultiArray
-JointState = importlib.import_module("sensor_msgs.msg").JointState
-DiagnosticArray = importlib.import_module("diagnostic_msgs.msg").DiagnosticArray
-DiagnosticStatus = importlib.import_module("diagnostic_msgs.msg").DiagnosticStatus
 
-# names of the estimate message (controller/estimate): velocity = estimate [rad/s], effort = variance [rad²/s²]
-ESTIMATE_NAMES = (contract.SPIN_AXIS, contract.FLYWHEEL, "slip")
+# names of the estimate message (controller/estimate): velocity = estimate [rad/s], effort = variance [rad²/s²];
+# the coupling entry's effort is the c_c commanded in answer to this measurement [N m s]
+ESTIMATE_NAMES = (contract.SPIN_AXIS, contract.FLYWHEEL, "slip", contract.COUPLING)
 DIAGNOSTICS_PERIOD = 1.0  # [s]
+WATCHDOG_SLACK = 1e-4  # [s] a watchdog firing this close to its deadline judges it (timer granularity)
 
 
 def _validate_node_parameters(values: dict, where: str) -> None:
@@ -59,10 +60,13 @@ def _validate_node_parameters(values: dict, where: str) -> None:
         raise ConfigError(f"joint_names = {list(names) if isinstance(names, (list, tuple)) else names!r}{where}: "
                           f"must be {len(contract.JOINT_NAMES)} distinct names for "
                           f"{', '.join(contract.JOINT_NAMES)} (in that order)")
-    if values["command_output"] not in COMMAND_OUTPUTS:
-        raise ConfigError(f"command_output = {values['command_output']!r}{where}: must be one of "
-                          f"{', '.join(COMMAND_OUTPUTS)}")
-    for key in ("watchdog_period", "safe_ack_timeout"):
+    for key, allowed in (("command_output", COMMAND_OUTPUTS), ("stamp_source", STAMP_SOURCES)):
+        if values[key] not in allowed:
+            raise ConfigError(f"{key} = {values[key]!r}{where}: must be one of {', '.join(allowed)}")
+    if values["cc_applied_joint"] in values["joint_names"]:
+        raise ConfigError(f"cc_applied_joint = {values['cc_applied_joint']!r}{where}: must not be one of "
+                          "joint_names")
+    for key in ("safe_ack_timeout",):
         value = values[key]
         if not (isinstance(value, float) and math.isfinite(value) and value > 0):
             raise ConfigError(f"{key} = {value!r}{where}: must be > 0 s")
@@ -82,11 +86,14 @@ class ControllerNode(LifecycleNode):
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)  # for the diagnostics period only
         self.controller: Controller | None = None
         self.active = False
-        self.cc_applied: float | None = None
-        self.last_diagnostics = 0.0
-        self.pub_command = self.pub_estimate = self.pub_diagnostics = None
+        self.last_mode = None  # the controller mode last logged (a change is logged once each way)
+        self.pub_command = self.pub_estimate = None
         self.subs = []
-        self.timer = self.diagnostics_timer = None
+        self.timer = None
+        # diagnostics are not a lifecycle publisher: an unconfigured or inactive controller says so too
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
+        # on the steady clock: they keep coming (with the final counters) when sim time stops
+        self.diagnostics_timer = self.create_timer(DIAGNOSTICS_PERIOD, self.on_diagnostics_timer, clock=self.steady)
         self.add_on_set_parameters_callback(self.on_set_parameters)
         if self.params["autostart"]:
             self.trigger_configure()
@@ -104,33 +111,28 @@ class ControllerNode(LifecycleNode):
         self.pub_command = self.create_lifecycle_publisher(self.command_type, topic, contract.COMMAND)
         self.pub_estimate = self.create_lifecycle_publisher(JointState, contract.CONTROLLER_ESTIMATE,
                                                             contract.MEASUREMENT_PUBLISH)
-        self.pub_diagnostics = self.create_lifecycle_publisher(DiagnosticArray, contract.DIAGNOSTICS,
-                                                               contract.DIAGNOSTICS_QOS)
-        self.subs = [
-            self.create_subscription(JointState, contract.JOINT_STATES, self.on_joint_states,
-                                     contract.MEASUREMENT_SUBSCRIBE),
-            self.create_subscription(Float64, contract.CC_APPLIED, self.on_cc_applied,
-                                     contract.MEASUREMENT_SUBSCRIBE),
-        ]
-        self.timer = self.create_timer(self.params["watchdog_period"], self.on_timer, autostart=False)
-        # diagnostics on the steady clock: they keep coming (with the final counters) when sim time stops
-        self.diagnostics_timer = self.create_timer(DIAGNOSTICS_PERIOD, self.on_diagnostics_timer,
-                                                   clock=self.steady, autostart=False)
-        self.get_logger().info(f"configured: command on {self.pub_command.topic_name} "
-                               f"({self.params['command_output']}), joints {self.joint_names}")
+        self.subs = [self.create_subscription(JointState, contract.JOINT_STATES, self.on_joint_states,
+                                              contract.MEASUREMENT_SUBSCRIBE)]
+        # the watchdog: a timer on the node's clock (wall on a rig, sim time under use_sim_time) that, each time it
+        # fires, re-arms itself for the moment the measurements would go stale (on_timer)
+        self.timer = self.create_timer(self.config.watchdog_timeout, self.on_timer, autostart=False)
+        reported = self.params["cc_applied_joint"]
+        self.get_logger().info(
+            f"configured: command on {self.pub_command.topic_name} ({self.params['command_output']}), joints "
+            f"{self.joint_names}, applied c_c from " + (f"joint_states '{reported}'" if reported else
+                                                         "its own commands (cc_applied_joint is empty)")
+            + f", stamps from {'header.stamp' if self.params['stamp_source'] == 'header' else 'arrival'}")
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state) -> TransitionCallbackReturn:
         result = super().on_activate(state)
         self.active = True
         self.timer.reset()
-        self.diagnostics_timer.reset()
         return result
 
     def on_deactivate(self, state) -> TransitionCallbackReturn:
         self.active = False
         self.timer.cancel()
-        self.diagnostics_timer.cancel()
         self.command_safe("deactivated")  # publishers are still active here
         return super().on_deactivate(state)
 
@@ -150,14 +152,13 @@ class ControllerNode(LifecycleNode):
         for sub in self.subs:
             self.destroy_subscription(sub)
         self.subs = []
-        for timer in (self.timer, self.diagnostics_timer):
-            if timer is not None:
-                self.destroy_timer(timer)
-        self.timer = self.diagnostics_timer = None
-        for pub in (self.pub_command, self.pub_estimate, self.pub_diagnostics):
+        if self.timer is not None:
+            self.destroy_timer(self.timer)
+        self.timer = None
+        for pub in (self.pub_command, self.pub_estimate):
             if pub is not None:
                 self.destroy_lifecycle_publisher(pub)
-        self.pub_command = self.pub_estimate = self.pub_diagnostics = None
+        self.pub_command = self.pub_estimate = None
 
     def destroy_node(self) -> None:
         super().destroy_node()
@@ -174,7 +175,7 @@ class ControllerNode(LifecycleNode):
     def command_safe(self, why: str) -> bool:
         """Publish the safe c_c and wait until every reliable subscriber acknowledged it, at most
         ``safe_ack_timeout`` s; says so in the log and on /diagnostics. True when delivered."""
-        cc = self.config.coupling_cc_safe
+        cc = self.controller.hold_safe(self.get_clock().now().nanoseconds * 1e-9, why)
         self.publish_command(cc)
         readers = self.pub_command.get_subscription_count()
         timeout = self.params["safe_ack_timeout"]
@@ -186,7 +187,7 @@ class ControllerNode(LifecycleNode):
         else:
             text, level = (f"{why}: safe c_c {cc:g} N m s commanded, NOT acknowledged within {timeout:g} s by "
                            f"{readers} subscriber(s)"), "error"
-        getattr(self.get_logger(), level)(text)
+        log_at(self.get_logger(), level, text)
         self.publish_diagnostics(text, force_level=DiagnosticStatus.ERROR if level == "error"
                                  else DiagnosticStatus.WARN)
         return delivered
@@ -209,47 +210,54 @@ class ControllerNode(LifecycleNode):
         self.config = config
         if self.controller is not None:
             self.controller.reconfigure(config)
+
         self.get_logger().info(f"parameters changed: {changes}")
         return SetParametersResult(successful=True)
 
     # -- callbacks -----------------------------------------------------------------------------------
-    def on_cc_applied(self, msg) -> None:
-        self.cc_applied = msg.data
-
     def on_joint_states(self, msg) -> None:
         if not self.active:
             return
-        if len(msg.name) == len(msg.position):
-            by_name = dict(zip(msg.name, msg.position, strict=True))
-            positions = [by_name.get(n, math.nan) for n in self.joint_names]
-        else:  # malformed: the controller rejects and counts it
-            positions = [math.nan] * len(self.joint_names)
-        stamp = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+        positions = joint_positions(msg, self.joint_names)
+        applied = joint_effort(msg, self.params["cc_applied_joint"])
         arrival = self.get_clock().now().nanoseconds * 1e-9
-        if self.sim_time:
-            # The node's sim clock follows /clock, which rclpy's TimeSource takes best effort (depth 1): late or
-            # lost /clock samples leave it behind the measurements (seen: 7+ periods in lockstep), and a stale
-            # arrival time made the watchdog fire mid-run. A measurement cannot arrive before its own stamp.
-            arrival = max(arrival, stamp)
-        applied = self.controller.command if self.cc_applied is None else self.cc_applied
+        if self.params["stamp_source"] == "arrival":
+            stamp = arrival
+        else:
+            stamp = stamp_seconds(msg.header.stamp)
+            if self.sim_time:
+                # The sim clock follows /clock, which rclpy's TimeSource takes best effort (depth 1): it can lag
+                # the measurements (by 7+ periods in lockstep). A measurement cannot arrive before its stamp.
+                arrival = max(arrival, stamp)
         out = self.controller.on_measurement(stamp, positions, applied, arrival)
         self.publish_command(out.coupling_cc)
         self.publish_estimate(msg.header.stamp, out)
-        if out.diagnostics["note"] or not out.accepted:
-            self.publish_diagnostics(out.diagnostics["note"] or "measurement rejected", out.diagnostics)
+        if out.diagnostics["note"]:
+            self.publish_diagnostics(out.diagnostics["note"])
 
     def on_timer(self) -> None:
+        """The watchdog. Re-armed for the deadline (last accepted arrival + watchdog_timeout) rather than reset by
+        every measurement: a reset per measurement cost an extra wake-up each (6 % of a core at 1 kHz), this
+        fires a few times per timeout and still finds the deadline to the scheduler's precision."""
         if not self.active:
             return
-        out = self.controller.on_timer(self.get_clock().now().nanoseconds * 1e-9)
+        now = self.get_clock().now().nanoseconds * 1e-9
+        remaining = self.controller.watchdog.remaining(now)
+        if remaining is not None and remaining > WATCHDOG_SLACK:
+            self._arm_watchdog(remaining)
+            return
+        out = self.controller.on_timer(now + max(remaining or 0.0, 0.0))  # at the deadline (within the slack)
+        self._arm_watchdog(self.config.watchdog_timeout)
         if out is not None:
             self.publish_command(out.coupling_cc)
-            self.publish_diagnostics(out.diagnostics["note"], out.diagnostics)
-            self.get_logger().warn(out.diagnostics["note"])
+            self.publish_diagnostics(out.diagnostics["note"])
+
+    def _arm_watchdog(self, seconds: float) -> None:
+        self.timer.timer_period_ns = max(int(seconds * 1e9), 1)
+        self.timer.reset()
 
     def on_diagnostics_timer(self) -> None:
-        if self.active:
-            self.publish_diagnostics("")
+        self.publish_diagnostics("")
 
     # -- publishers ----------------------------------------------------------------------------------
     def publish_command(self, cc: float) -> None:
@@ -263,26 +271,30 @@ class ControllerNode(LifecycleNode):
         msg = JointState()
         msg.header.stamp = stamp
         msg.name = list(ESTIMATE_NAMES)
-        msg.position = [math.nan] * 3
-        msg.velocity = [e.spin_axis_speed, e.flywheel_speed, e.slip]
-        msg.effort = [e.spin_axis_speed_variance, e.flywheel_speed_variance, e.slip_variance]
+        msg.position = [math.nan] * 4
+        msg.velocity = [e.spin_axis_speed, e.flywheel_speed, e.slip, math.nan]
+        msg.effort = [e.spin_axis_speed_variance, e.flywheel_speed_variance, e.slip_variance, out.coupling_cc]
         self.pub_estimate.publish(msg)
 
-    def publish_diagnostics(self, message: str, values: dict | None = None, force_level=None) -> None:
+    def publish_diagnostics(self, note: str, force_level=None) -> None:
+        """The controller's status (level, message naming the command sent, values: all decided in the core),
+        with ``note`` (an event) in front; a change of mode is logged once, each way."""
         c = self.controller
-        values = dict(values) if values is not None else (c._output(True, "").diagnostics if c else {})
-        self.last_diagnostics = self.steady.now().nanoseconds * 1e-9
-        mode = values.get("mode", "")
+        if c is None or not self.active:
+            state = self._state_machine.current_state[1] if hasattr(self, "_state_machine") else "inactive"
+            level, message, values = DiagnosticStatus.WARN, f"{state}: not commanding", {"state": state}
+        else:
+            level, message, values = c.diagnostics()
+            level = bytes([level])
+            if c.mode != self.last_mode:
+                log = {0: "info", 1: "warning", 2: "error", 3: "warning"}[values["level"]]
+                log_at(self.get_logger(), log, f"{note + ': ' if note else ''}{message}")
+                self.last_mode = c.mode
+        if note:
+            message = f"{note}; {message}"
         if force_level is not None:
             level = force_level
-        elif values.get("watchdog") == "stale":
-            level = DiagnosticStatus.STALE
-        elif mode == "rejected" or mode.startswith("holding") or values.get("watchdog") == "waiting":
-            level = DiagnosticStatus.WARN
-        else:
-            level = DiagnosticStatus.OK
-        text = message or mode or "ok"
-        s = status(f"{self.get_name()}: controller", level, text, values)
+        s = status(self.get_fully_qualified_name(), level, message, values)
         self.pub_diagnostics.publish(diagnostic_array(self.get_clock().now().to_msg(), [s]))
 
 

@@ -3,18 +3,18 @@
 A thin shell over ``gyropto_ros.model.sim_core.SimCore`` (docs/simulator.md): parameters (defaults from
 ``config/sim.yaml`` and the device file) → ``SimConfig`` → ``build_core`` → subscriptions that hand η samples
 and ``c_c`` commands to the core → a loop owned by the main thread that integrates one control period at a
-time and publishes ``joint_states`` (measured), ``sim/truth``, ``generator/power``, ``coupling/cc_applied``
-and ``/clock``; ``/diagnostics`` every ``diagnostics_period`` from the same loop. No callback ever waits
-for another message; the loop's ``spin_once`` is ``io.wait.SubscriptionPump`` (one reused wait set).
+time and publishes ``joint_states`` (measured, with the applied c_c as the ``coupling`` entry), ``sim/truth``,
+``generator/power`` and ``/clock``; ``/diagnostics`` every ``diagnostics_period`` from the same loop. No
+callback ever waits for another message; the loop's ``spin_once`` is ``io.wait.SubscriptionPump`` (one reused wait set).
 """
 
 from __future__ import annotations
 
 import gc
+import math
 import os
 import time
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from rclpy.duration import Duration
@@ -24,6 +24,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from gyropto_ros.io import contract
+from gyropto_ros.io.convert import stamp_seconds, time_msg
 from gyropto_ros.io.node_support import declare, diagnostic_array, run_node, status
 from gyropto_ros.io.wait import subscription_pump
 from gyropto_ros.model.sim_core import NODE_KEY, SimConfig, build_core, parameter_defaults
@@ -33,11 +34,6 @@ FIRST_WAVE_CLOCK_PERIOD = 0.5  # s wall: /clock is re-sent while waiting for the
 FLUSH = 0.3  # s wall: spin before exiting at the end of `duration`, so reliable messages get out
 ACK_TIMEOUT = 10.0  # s wall: at most this long for reliable subscribers to acknowledge everything
 LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
-
-
-def _stamp(t: float) -> Time:
-    ns = int(round(t * 1e9))
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
 class SimNode(Node):
@@ -55,7 +51,6 @@ class SimNode(Node):
         self._pub_joint_states = self.create_publisher(JointState, contract.JOINT_STATES, contract.MEASUREMENT_PUBLISH)
         self._pub_truth = self.create_publisher(JointState, contract.SIM_TRUTH, contract.MEASUREMENT_PUBLISH)
         self._pub_power = self.create_publisher(Float64, contract.GENERATOR_POWER, contract.MEASUREMENT_PUBLISH)
-        self._pub_cc_applied = self.create_publisher(Float64, contract.CC_APPLIED, contract.MEASUREMENT_PUBLISH)
         self._pub_clock = self.create_publisher(Clock, contract.CLOCK, contract.CLOCK_QOS)
         self._pub_diagnostics = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS,
                                                       contract.DIAGNOSTICS_QOS)
@@ -66,8 +61,8 @@ class SimNode(Node):
         ]
         self._next_diagnostics = time.monotonic()  # published from the loop (no timer to wait on)
         self._pump = None  # the loop's spin_once (io/wait.py), made by ``run`` with the stop request
-        self._measured_msg = JointState(name=list(contract.JOINT_NAMES))
-        self._truth_msg = JointState(name=list(contract.JOINT_NAMES))
+        self._measured_msg = JointState(name=[*contract.JOINT_NAMES, contract.COUPLING])
+        self._truth_msg = JointState(name=[*contract.JOINT_NAMES, contract.COUPLING])
         self.get_logger().info(
             f"{self.config.mode}, {self.config.control_rate:g} Hz, {self.config.dof}-DOF, "
             f"c_c in [{self.config.coupling_cc_min:g}, {self.config.coupling_cc_max:g}] N m s, "
@@ -75,33 +70,34 @@ class SimNode(Node):
 
     # ---- callbacks -------------------------------------------------------------------------------------
     def _on_wave(self, msg: PointStamped) -> None:
-        self.core.on_wave_sample(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec, msg.point.z)
+        self.core.on_wave_sample(stamp_seconds(msg.header.stamp), msg.point.z)
 
     def _on_command(self, msg: Float64) -> None:
         self.core.on_command(msg.data)
 
     def publish_diagnostics(self) -> None:
         level, message, values = self.core.diagnostics()
-        s = status(f"{self.get_name()}: simulator", LEVELS[level], message, values)
+        s = status(self.get_fully_qualified_name(), LEVELS[level], message, values)
         self._pub_diagnostics.publish(diagnostic_array(self.get_clock().now().to_msg(), [s]))
 
     # ---- publishing --------------------------------------------------------------------------------------
     def publish_clock(self) -> None:
-        self._pub_clock.publish(Clock(clock=_stamp(self.core.time)))
+        self._pub_clock.publish(Clock(clock=time_msg(self.core.time)))
 
     def publish_sample(self) -> None:
         s = self.core.sample()
-        stamp = _stamp(s.time)
-        effort = s.effort.tolist()
+        stamp = time_msg(s.time)
+        effort = s.effort.tolist() + [s.coupling_cc]  # the coupling entry: c_c applied over the last period
+        nan = [math.nan]
         m, tr = self._measured_msg, self._truth_msg
         m.header.stamp = tr.header.stamp = stamp
-        m.position, m.velocity, m.effort = s.measured_positions.tolist(), s.measured_velocities.tolist(), effort
-        tr.position, tr.velocity, tr.effort = s.positions.tolist(), s.velocities.tolist(), effort
+        m.position, m.velocity = s.measured_positions.tolist() + nan, s.measured_velocities.tolist() + nan
+        tr.position, tr.velocity = s.positions.tolist() + nan, s.velocities.tolist() + nan
+        m.effort = tr.effort = effort
         self._pub_joint_states.publish(m)  # first: the others go out while the controller computes its reply
         self._pub_clock.publish(Clock(clock=stamp))
         self._pub_truth.publish(tr)
         self._pub_power.publish(Float64(data=s.generator_power))
-        self._pub_cc_applied.publish(Float64(data=s.coupling_cc))
 
     # ---- waiting -----------------------------------------------------------------------------------------
     def _spin(self, timeout: float) -> None:

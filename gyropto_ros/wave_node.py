@@ -221,7 +221,7 @@ class WaveNode(Node):
             + (f" including {self.values['wait_for_node']}" if self.values["wait_for_node"] else ""))
         stamp = Time(nanoseconds=now or 0).to_msg()
         self.diagnostics_pub.publish(diagnostic_array(stamp, [
-            status("gyropto/wave_node", self.level, message, values)]))
+            status(self.get_fully_qualified_name(), self.level, message, values)]))
 
 
 def main(args=None):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import random
+import math
 import time
 from pathlib import Path
 
@@ -38,7 +39,7 @@ def context_in_domain():
         rclpy.shutdown(context=context)
 
 
-RECORDED = ("joint_states", "generator/power", "coupling/cc_applied", "wave/description")
+RECORDED = ("joint_states", "generator/power", "coupling/cc_command", "wave/description")
 
 
 def spin_until(node, predicate, timeout: float) -> bool:
@@ -59,7 +60,8 @@ def spin_until(node, predicate, timeout: float) -> bool:
 
 
 class ContractPublisher:
-    """Publishes joint_states, generator/power and cc_applied at ``rate`` Hz, with the contract's QoS,
+    """Publishes joint_states (with the coupling entry), generator/power and cc_command at ``rate`` Hz, with the
+    contract's QoS,
     plus one latched wave/description; counts each message and keeps what it sent."""
 
     def __init__(self, node):
@@ -75,8 +77,8 @@ class ContractPublisher:
                                                   contract.MEASUREMENT_PUBLISH),
             "generator/power": node.create_publisher(Float64, contract.absolute(contract.GENERATOR_POWER),
                                                      contract.MEASUREMENT_PUBLISH),
-            "coupling/cc_applied": node.create_publisher(Float64, contract.absolute(contract.CC_APPLIED),
-                                                         contract.MEASUREMENT_PUBLISH),
+            "coupling/cc_command": node.create_publisher(Float64, contract.absolute(contract.CC_COMMAND),
+                                                         contract.COMMAND),
             "wave/description": node.create_publisher(String, contract.absolute(contract.WAVE_DESCRIPTION),
                                                       contract.LATCHED),
         }
@@ -100,13 +102,14 @@ class ContractPublisher:
             if target > now:
                 time.sleep(target - now)
             t = k * period
-            js = self.JointState(name=list(contract.JOINT_NAMES), position=[0.01 * k, 0.0, 0.1 * t, 0.0, 0.0],
-                                 velocity=[0.0, 0.0, 2.0 + 0.1 * (k % 7), 0.0, 40.0 + k % 5],
-                                 effort=[0.0] * 5)
+            js = self.JointState(name=[*contract.JOINT_NAMES, contract.COUPLING],
+                                 position=[0.01 * k, 0.0, 0.1 * t, 0.0, 0.0, math.nan],
+                                 velocity=[0.0, 0.0, 2.0 + 0.1 * (k % 7), 0.0, 40.0 + k % 5, math.nan],
+                                 effort=[0.0] * 5 + [0.5 + 0.001 * k])
             js.header.stamp.sec, js.header.stamp.nanosec = int(t), int(round((t % 1) * 1e9))
             power = self.Float64(data=100.0 + k)
             cc = self.Float64(data=0.5 + 0.001 * k)
-            for name, msg in (("joint_states", js), ("generator/power", power), ("coupling/cc_applied", cc)):
+            for name, msg in (("joint_states", js), ("generator/power", power), ("coupling/cc_command", cc)):
                 self.pubs[name].publish(msg)
                 self.counts[name] += 1
                 self.sent[name].append(msg)
@@ -124,7 +127,7 @@ def watch_recorder(node) -> dict:
 
     def on_diag(msg):
         for s in msg.status:
-            if s.name == "bag_record":
+            if s.name.rsplit("/", 1)[-1] == "bag_record":
                 reported.update({kv.key: kv.value for kv in s.values})
 
     node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diag, contract.DIAGNOSTICS_QOS)

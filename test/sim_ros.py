@@ -81,13 +81,13 @@ class Responder(Node):
 
 class Recorder(Node):
     """Keeps what the simulator publishes: (stamp, positions, velocities, efforts) of joint_states and
-    sim/truth, cc_applied values, the last diagnostics values (dict), /clock stamps."""
+    sim/truth (the coupling entry's effort is the applied c_c), the last diagnostics values (dict), /clock
+    stamps."""
 
     def __init__(self, context):
         super().__init__("test_recorder", namespace=contract.NAMESPACE, context=context)
         self.joint_states: list[tuple] = []
         self.truth: list[tuple] = []
-        self.cc_applied: list[float] = []
         self.power: list[float] = []
         self.diagnostics: list[tuple[int, str, dict]] = []
         self.clock: list[float] = []
@@ -95,16 +95,21 @@ class Recorder(Node):
         self.create_subscription(JointState, contract.JOINT_STATES, lambda m: self.joint_states.append(_row(m)),
                                  reliable)
         self.create_subscription(JointState, contract.SIM_TRUTH, lambda m: self.truth.append(_row(m)), reliable)
-        self.create_subscription(Float64, contract.CC_APPLIED, lambda m: self.cc_applied.append(m.data), reliable)
         self.create_subscription(Float64, contract.GENERATOR_POWER, lambda m: self.power.append(m.data), reliable)
         self.create_subscription(Clock, contract.CLOCK, lambda m: self.clock.append(seconds(m.clock)),
                                  contract.CLOCK_QOS)
         self.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diagnostics,
                                  contract.DIAGNOSTICS_QOS)
 
+    @property
+    def cc_applied(self) -> list[float]:
+        """The c_c applied over the period ending at each joint_states stamp (its ``coupling`` entry)."""
+        i = len(contract.JOINT_NAMES)  # the coupling entry follows the five joints
+        return [row[3][i] for row in self.joint_states]
+
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for s in msg.status:
-            if "sim_node" in s.name:
+            if s.name.rsplit("/", 1)[-1] == "sim_node":
                 self.diagnostics.append((s.level[0] if isinstance(s.level, bytes) else int(s.level), s.message,
                                          {kv.key: kv.value for kv in s.values}))
 
@@ -113,7 +118,9 @@ class Recorder(Node):
 
 
 def _row(m: JointState) -> tuple:
-    return (seconds(m.header.stamp), tuple(m.position), tuple(m.velocity), tuple(m.effort))
+    """(stamp, positions, velocities of the five joints; efforts with the coupling entry's c_c last)."""
+    n = len(contract.JOINT_NAMES)
+    return (seconds(m.header.stamp), tuple(m.position[:n]), tuple(m.velocity[:n]), tuple(m.effort))
 
 
 class Spinner:

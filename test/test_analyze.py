@@ -19,10 +19,11 @@ SIM0 = 100.0  # s: the sim's clock at the first sample
 W0 = 2 * math.pi / 3.0
 
 
-def contract_bag(path, skip=(), n=N, jump_at=None):
+def contract_bag(path, skip=(), n=N, jump_at=None, report_applied=True):
     """A bag as the sim, controller and wave node would leave it. Per period k (sim time SIM0 + k/RATE):
     ring ψ̇ = ω0, flywheel ϑ̇ = 40 + 0.01 k (measured: +0.5 noise offset), spin axis 38; power = k W;
-    cc_command = 0.001 k; cc_applied = min(cmd, 2.0); estimate slip = true slip + 0.05."""
+    cc_command = 0.001 k; applied c_c (joint_states' coupling entry) = min(cmd, 2.0); estimate slip = true
+    slip + 0.05."""
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64, String
@@ -33,7 +34,7 @@ def contract_bag(path, skip=(), n=N, jump_at=None):
     w = bags.BagWriter(path)
     types = {contract.JOINT_STATES: "sensor_msgs/msg/JointState", contract.SIM_TRUTH: "sensor_msgs/msg/JointState",
              contract.GENERATOR_POWER: "std_msgs/msg/Float64", contract.CC_COMMAND: "std_msgs/msg/Float64",
-             contract.CC_APPLIED: "std_msgs/msg/Float64", contract.CONTROLLER_ESTIMATE: "sensor_msgs/msg/JointState",
+             contract.CONTROLLER_ESTIMATE: "sensor_msgs/msg/JointState",
              contract.WAVE_DESCRIPTION: "std_msgs/msg/String"}
     for topic, msgtype in types.items():
         if topic not in skip:
@@ -53,8 +54,12 @@ def contract_bag(path, skip=(), n=N, jump_at=None):
         fly = 40.0 + 0.01 * k
         truth = JointState(name=list(contract.JOINT_NAMES), position=[0.0] * 5,
                            velocity=[0.0, 0.0, W0, 38.0, fly], effort=[0.0] * 5)
-        measured = JointState(name=list(contract.JOINT_NAMES), position=[0.0] * 5,
-                              velocity=[0.0, 0.0, W0, 38.0, fly + 0.5], effort=[0.0] * 5)
+        measured = JointState(name=[*contract.JOINT_NAMES, contract.COUPLING], position=[0.0] * 5 + [math.nan],
+                              velocity=[0.0, 0.0, W0, 38.0, fly + 0.5, math.nan],
+                              effort=[0.0] * 5 + [min(0.001 * k, 2.0)])
+        if not report_applied:
+            measured = JointState(name=list(contract.JOINT_NAMES), position=[0.0] * 5,
+                                  velocity=[0.0, 0.0, W0, 38.0, fly + 0.5], effort=[0.0] * 5)
         for m in (truth, measured):
             m.header.stamp.sec, m.header.stamp.nanosec = sec, nsec
         est = JointState(name=[contract.SPIN_AXIS, contract.FLYWHEEL, "slip"], velocity=[38.0, fly, fly - 38.0 + 0.05],
@@ -63,7 +68,6 @@ def contract_bag(path, skip=(), n=N, jump_at=None):
         put(contract.SIM_TRUTH, wall, truth)
         put(contract.JOINT_STATES, wall + 10_000, measured)
         put(contract.GENERATOR_POWER, wall + 20_000, Float64(data=float(k)))
-        put(contract.CC_APPLIED, wall + 30_000, Float64(data=min(0.001 * k, 2.0)))
         put(contract.CONTROLLER_ESTIMATE, wall + 200_000, est)
         put(contract.CC_COMMAND, wall + 210_000, Float64(data=0.001 * k))
     w.close()
@@ -99,6 +103,17 @@ def test_measured_speeds_are_used_when_there_is_no_truth(tmp_path):
     assert r.slip_true is None and r.slip_estimate is not None
 
 
+def test_without_the_coupling_entry_the_command_stands_in_for_the_applied_cc(tmp_path):
+    """A rig that does not report the applied c_c (no coupling entry in joint_states, no sim/truth)."""
+    from gyropto_ros.io import contract
+    from gyropto_ros.jobs.analyze import record_from_bag
+
+    path = contract_bag(tmp_path / "bag", skip=(contract.SIM_TRUTH,), n=400, report_applied=False)
+    r = record_from_bag(path)
+    np.testing.assert_array_equal(r.cc_applied, r.cc_command)
+    assert "the command stands in" in r.source
+
+
 def test_time_jump_keeps_the_samples_that_move_time_forward(tmp_path):
     from gyropto_ros.jobs.analyze import record_from_bag
 
@@ -129,7 +144,7 @@ def test_missing_contract_topics_are_named_in_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err
     assert "/gyropto/generator/power" in err and "/gyropto/coupling/cc_command" in err
-    assert "/gyropto/coupling/cc_applied" not in err.split(";")[0]
+    assert "/gyropto/joint_states" not in err.split(";")[0]  # present: not named as missing
 
 
 def test_no_speed_topic_is_named(tmp_path, capsys):

@@ -1,7 +1,7 @@
 """The real stack recorded and replayed: a 60 s lockstep run at 200 Hz (wave_node, sim_node,
 controller_node) recorded by bag_record loses nothing (the publishers' own counts are in the same bag, on
-/diagnostics), and replaying its joint_states and cc_applied into a fresh controller, in lockstep through
-bag_play's handshake, gives the same cc_command sequence (to 1e-9 N m s; why not bit for bit: below)."""
+/diagnostics), and replaying its joint_states (each with the c_c applied over its period) into a fresh
+controller, in lockstep through bag_play's handshake, gives the same cc_command sequence, bit for bit."""
 
 import time
 
@@ -25,7 +25,7 @@ def last_status(diagnostics, node):
     values = None
     for _, msg in diagnostics:
         for s in msg.status:
-            if s.name.startswith(f"{node}:"):
+            if s.name.rsplit("/", 1)[-1] == node:  # the status name is the node's fully qualified name
                 values = {kv.key: kv.value for kv in s.values}
     return values
 
@@ -88,7 +88,7 @@ def test_live_run_is_recorded_without_loss(live_run):
     assert periods >= DURATION * RATE - 1, sim
     # the sim publishes one of each per period; the publishers' own counts, recorded in the same bag
     # the sim publishes one of each at t = 0 and after each period (sim_node._run_lockstep)
-    for topic in (contract.JOINT_STATES, contract.SIM_TRUTH, contract.GENERATOR_POWER, contract.CC_APPLIED):
+    for topic in (contract.JOINT_STATES, contract.SIM_TRUTH, contract.GENERATOR_POWER):
         assert counts[A(topic)] == periods + 1, f"{topic}: {counts[A(topic)]} in the bag, {periods + 1} published"
     controller = last_status(diagnostics, "controller_node")
     measurements = int(controller["measurements"])
@@ -116,19 +116,18 @@ def answered_measurements(bag):
 
 
 def replay_input(live_bag, path, answered):
-    """The live bag's joint_states that the controller answered, and all its cc_applied, stamps and
-    offers kept (a measurement lost before the controller matched the sim is not replayed)."""
+    """The live bag's joint_states that the controller answered, stamps and offers kept (a measurement lost
+    before the controller matched the sim is not replayed)."""
     from gyropto_ros.io import bags
 
     info = bags.bag_info(live_bag)
-    topics = [A(contract.JOINT_STATES), A(contract.CC_APPLIED)]
-    js = {stamp for stamp, m in bags.read_topics(live_bag, [topics[0]])[topics[0]]
+    topic = A(contract.JOINT_STATES)
+    js = {stamp for stamp, m in bags.read_topics(live_bag, [topic])[topic]
           if (m.header.stamp.sec, m.header.stamp.nanosec) in answered}
     w = bags.BagWriter(path)
-    for t in topics:
-        w.add_topic(t, info.topics[t].msgtype, info.topics[t].offered_qos)
-    for topic, _, stamp, data in bags.read_messages(live_bag, topics):
-        if topic == topics[1] or stamp in js:
+    w.add_topic(topic, info.topics[topic].msgtype, info.topics[topic].offered_qos)
+    for _, _, stamp, data in bags.read_messages(live_bag, [topic]):
+        if stamp in js:
             w.write(topic, stamp, data)
     w.close()
     return path
@@ -146,9 +145,10 @@ def test_replay_into_a_fresh_controller_gives_the_same_commands(live_run, bag_co
     assert len(live) >= 0.5 * DURATION * RATE, len(live)
     source = replay_input(bag, tmp_path / "input", answered)
     node = Node("replay_observer", context=bag_context)
-    # offline replay is not real time: the watchdog (wall clock) must not step in while the player reads
-    controller = start("controller_node", *ros_arguments({"watchdog_timeout": 3600.0, "time_jump_forward": 3601.0},
-                                                         [config_path("controller.yaml")]), log_dir=tmp_path)
+    # offline replay on sim time with no /clock: the node's clock stays at 0, so a measurement's arrival is its
+    # stamp, as it was live in lockstep (the rate limit counts arrival time), and the watchdog never fires
+    controller = start("controller_node", *ros_arguments({"use_sim_time": True}, [config_path("controller.yaml")]),
+                       log_dir=tmp_path)
     player = None
     try:
         assert wait_for_node(node, "controller_node", proc=controller)
@@ -168,14 +168,9 @@ def test_replay_into_a_fresh_controller_gives_the_same_commands(live_run, bag_co
     replayed = [m.data for _, m in bags.read_topics(tmp_path / "replies", [A(contract.CC_COMMAND)])
                 [A(contract.CC_COMMAND)]]
     assert len(replayed) == len(live), (len(replayed), len(live))
-    # Not bit for bit: the controller takes the newest cc_applied when a joint_states arrives, and whether
-    # period k's cc_applied (published just before its joint_states) is taken first depends on the order
-    # the executor serves two ready subscriptions, live as in the replay. Taking period k − 1's instead moves
-    # the estimate by ~1e-11; measured over four runs: at most 8e-12 N m s, on 3-33 % of the commands
-    # (their range 0.007-0.052). Bit-exact replay needs the controller to pair cc_applied with its period.
+    # bit for bit: the applied c_c rides in the measurement it belongs to, so nothing depends on arrival order
     diff = [abs(a - b) for a, b in zip(live, replayed, strict=True)]
     worst = max(range(len(diff)), key=diff.__getitem__)
-    assert diff[worst] <= 1e-9, (f"{sum(d > 1e-9 for d in diff)} of {len(live)} commands differ by > 1e-9 N m s; "
-                                 f"worst at {worst}: live {live[worst]}, replayed {replayed[worst]}")
-    print(f"replayed {len(live)} commands: {sum(d == 0 for d in diff)} identical, worst difference "
-          f"{diff[worst]:.1e} N m s")
+    assert diff[worst] == 0.0, (f"{sum(d > 0 for d in diff)} of {len(live)} commands differ; worst at {worst}: "
+                                f"live {live[worst]}, replayed {replayed[worst]}")
+    print(f"replayed {len(live)} commands, all identical")

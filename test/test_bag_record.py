@@ -83,7 +83,7 @@ def test_bag_reads_back_with_rosbags_anyreader_in_order_and_equal(recorded):
         js_conns = [c for c in reader.connections if c.topic == contract.absolute(contract.JOINT_STATES)]
         first = reader.deserialize(next(reader.messages(connections=js_conns))[2], js_conns[0].msgtype)
     assert values == [m.data for m in pub.sent["generator/power"]]
-    assert list(first.name) == list(contract.JOINT_NAMES)
+    assert list(first.name) == [*contract.JOINT_NAMES, contract.COUPLING]
     assert first.velocity[2] == pytest.approx(pub.sent["joint_states"][0].velocity[2], abs=1e-12)
 
 

@@ -1,4 +1,4 @@
-"""Closed loop (issue 7): wave_node, sim_node and controller_node as separate processes resolved through the
+"""Closed loop: wave_node, sim_node and controller_node as separate processes resolved through the
 ament index, with the parameters of config/, in lockstep sim time, recorded by bag_record; judged from
 outside the nodes (the bag, /diagnostics, exit codes).
 
@@ -22,7 +22,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 OMEGA0 = np.pi  # the harmonic preset: T = 2 s
 T = {k: contract.absolute(v) for k, v in {
-    "truth": contract.SIM_TRUTH, "command": contract.CC_COMMAND, "applied": contract.CC_APPLIED,
+    "truth": contract.SIM_TRUTH, "command": contract.CC_COMMAND,
     "estimate": contract.CONTROLLER_ESTIMATE, "wave": contract.WAVE_ELEVATION,
     "joints": contract.JOINT_STATES}.items()}
 T["diagnostics"] = contract.DIAGNOSTICS
@@ -37,7 +37,7 @@ def _diag_values(bag, node="sim_node"):
     last = {}
     for _, msg in bags.read_topics(bag, [T["diagnostics"]]).get(T["diagnostics"], []):
         for s in msg.status:
-            if s.name.startswith(node):
+            if s.name.rsplit("/", 1)[-1] == node:  # the status name is the node's fully qualified name
                 last = {kv.key: kv.value for kv in s.values}
     return last
 
@@ -84,10 +84,12 @@ def test_every_node_exits_cleanly_on_sigint_and_the_bag_is_complete(harmonic):
     assert counts[T["truth"]] == 90 * 200 + 1
 
 
-def test_cc_applied_follows_the_controllers_command(harmonic):
+def test_the_applied_cc_reported_with_each_measurement_is_the_controllers_previous_command(harmonic):
     commands = [m.data for _, m in harmonic["msgs"][T["command"]]]
-    applied = [m.data for _, m in harmonic["msgs"][T["applied"]]]
-    # the controller answers each measurement exactly once; the sim applies it in the next period
+    coupling = len(contract.JOINT_NAMES)  # the coupling entry follows the five joints
+    applied = [m.effort[coupling] for _, m in harmonic["msgs"][T["joints"]]]
+    # the controller answers each measurement exactly once; the sim applies the answer over the next period and
+    # reports it with the measurement that ends that period
     assert len(commands) >= len(applied) - 2
     assert applied[1:len(commands) + 1] == pytest.approx(commands[:len(applied) - 1], abs=0.0)
 

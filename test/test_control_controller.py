@@ -41,27 +41,27 @@ floats = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-1e
                           st.booleans()), min_size=1, max_size=60))
 def test_any_input_sequence_gives_a_finite_bounded_rate_limited_command(seq):
     """Whatever arrives (NaN/Inf, huge angles, stamps going back or leaping, bad cc_applied, watchdog
-    ticks between), the command stays finite, in [min, max], and each measurement moves it by at most
-    rate_max·min(dt, watchdog_timeout) (the watchdog's jump to the safe c_c aside)."""
+    ticks between), the command stays finite, in [min, max], and moves by at most rate_max times the time
+    since the previous command (capped at watchdog_timeout), a jump to the safe c_c aside; a rejected
+    measurement is answered with the held command or the safe one."""
     c = CONFIG.replace(law_deficit_gain=5.0, law_slip_gain=5.0)
     ctrl = Controller(c)
     t = 0.0
-    last_stamp = None
+    last_output = None  # arrival time (here the stamp) of the last command
     for dt, pos, cc, tick in seq:
         t += dt
-        if tick:
-            ctrl.on_timer(t + 0.5 * c.watchdog_timeout)
+        if tick and ctrl.on_timer(t + 0.5 * c.watchdog_timeout) is not None:
+            last_output = t + 0.5 * c.watchdog_timeout
         before = ctrl.command
         out = ctrl.on_measurement(t, pos, cc)
         assert math.isfinite(out.coupling_cc)
         assert c.coupling_cc_min <= out.coupling_cc <= c.coupling_cc_max
-        if out.accepted and last_stamp is not None:
-            step = c.coupling_cc_rate_max * min(max(t - last_stamp, 0.0), c.watchdog_timeout)
-            assert abs(out.coupling_cc - before) <= step + 1e-12
-        if out.accepted:
-            last_stamp = t
+        if out.coupling_cc != c.coupling_cc_safe:  # the jump to the safe value is the one exception
+            allowance = 0.0 if last_output is None else min(max(t - last_output, 0.0), c.watchdog_timeout)
+            assert abs(out.coupling_cc - before) <= c.coupling_cc_rate_max * allowance + 1e-12
         if not out.accepted:
-            assert out.coupling_cc == before
+            assert out.coupling_cc in (before, c.coupling_cc_safe)
+        last_output = t
 
 
 def test_watchdog_commands_safe_cc_after_timeout_exact_to_one_sample():
@@ -80,7 +80,7 @@ def test_watchdog_commands_safe_cc_after_timeout_exact_to_one_sample():
             assert out.diagnostics["watchdog"] == "stale"
     assert len(fired) == 1, "the watchdog fires once per stale period"
     assert last + c.watchdog_timeout - 1e-9 < fired[0] <= last + c.watchdog_timeout + DT + 1e-9
-    assert ctrl.counters.stale_events == 1
+    assert ctrl.watchdog.stale_events == 1
     fresh = Controller(c)
     feed(fresh, 400)
     assert fresh.on_timer(last + c.watchdog_timeout - 1e-6) is None  # one sample early: still fine
@@ -171,36 +171,3 @@ def test_reconfigure_keeps_the_estimate_and_reclamps_the_command():
     ctrl.reconfigure(CONFIG.replace(coupling_cc_min=0.06, coupling_cc_safe=0.06, coupling_cc_nominal=0.06))
     assert ctrl.command == 0.06
     assert ctrl.estimator.estimate().spin_axis_speed == speed
-
-
-def test_a_late_cc_applied_report_gives_the_same_commands_as_a_timely_one(monkeypatch):
-    """cc_applied rides its own topic and arrives up to several periods late (measured: 6 in lockstep).
-    An echo of one of the recent commands is taken as the last command, so the replies do not depend on the
-    race; with no history (only the last command) the same late reports change them."""
-    from gyropto_ros.control import controller as controller_module
-
-    monkeypatch.setattr(controller_module, "CC_APPLIED_MATCH", 0.0)  # the history rule alone
-    w = 2 * math.pi * 0.5
-    q = 2 * math.pi / CONFIG.counts_per_rev
-
-    def measurements(n):  # spin speed −70 ± 6 rad/s at 0.5 Hz: the law moves c_c every period
-        for k in range(n):
-            t = k * DT
-            spin = -70.0 * t - 6.0 / w * np.sin(w * t)
-            pos = np.array([0.01, 0.02, spin / 22.54, spin, 0.985 * spin])
-            yield t, np.round(pos / q) * q
-
-    def run(lag):
-        rng = np.random.default_rng(3)
-        ctrl = Controller(CONFIG)
-        issued = [ctrl.command]
-        for t, pos in measurements(800):
-            report = issued[max(0, len(issued) - 1 - lag(rng))]
-            issued.append(ctrl.on_measurement(t, pos, report).coupling_cc)
-        return issued
-
-    timely = run(lambda rng: 0)
-    late = run(lambda rng: int(rng.integers(0, 9)))
-    assert late == timely  # bit for bit
-    monkeypatch.setattr(controller_module, "CC_APPLIED_HISTORY", 1)
-    assert run(lambda rng: int(rng.integers(0, 9))) != timely  # the race matters here: the history is needed

@@ -43,7 +43,7 @@ class Rig:
 
     def on_diag(self, msg):
         for s in msg.status:
-            if s.name.startswith("controller_node"):
+            if s.name.rsplit("/", 1)[-1] == "controller_node":
                 self.diagnostics.append((s.level[0] if isinstance(s.level, bytes) else s.level, s.message,
                                          {kv.key: kv.value for kv in s.values}))
 
@@ -127,7 +127,8 @@ def test_answers_each_measurement_exactly_once_with_command_and_estimate(control
     assert len(rig.commands) == 300
     assert len(rig.estimates) == 300
     last = rig.estimates[-1]
-    assert list(last.name) == ["spin_axis", "flywheel", "slip"]
+    assert list(last.name) == ["spin_axis", "flywheel", "slip", "coupling"]
+    assert last.effort[3] == rig.commands[-1]  # the command that answered this measurement
     assert last.velocity[0] == pytest.approx(-70.0, abs=0.5)
     assert last.velocity[2] == pytest.approx(1.0, abs=0.2)
     assert 0 < last.effort[2] < 0.01  # slip variance [rad²/s²]

@@ -46,7 +46,7 @@ class Run:
     def _matched(self) -> bool:
         """The sim's publishers and subscriptions all see ours (so nothing early is lost)."""
         r = self.recorder
-        ok = all(r.count_publishers(f"/gyropto/{t}") > 0 for t in ("joint_states", "sim/truth", "coupling/cc_applied"))
+        ok = all(r.count_publishers(f"/gyropto/{t}") > 0 for t in ("joint_states", "sim/truth", "generator/power"))
         ok = ok and self.feeder.count_subscribers("/gyropto/wave/elevation") > 0
         if self.responder is not None:
             ok = ok and self.responder.count_subscribers("/gyropto/coupling/cc_command") > 0
@@ -157,7 +157,7 @@ def test_cc_commands_outside_the_hardware_range_are_clamped_and_non_finite_ones_
 
     run = finished_run(ros_context, tmp_path, dict(duration=0.3, coupling_cc_min=0.01, coupling_cc_max=0.2),
                        command=command)
-    cc = run.recorder.cc_applied  # at t_k: the c_c applied over [t_k, t_k+1], i.e. the reply to sample k-1
+    cc = run.recorder.cc_applied  # at t_k: the c_c applied over [t_k-1, t_k], i.e. the reply to sample k-1
     assert len(cc) == 61
     assert cc[1:21] == [0.2] * 20  # replies 2.0 to t = 0 ... 0.095
     assert cc[21:41] == [0.2] * 20  # NaN replies rejected: the last good value held

@@ -50,7 +50,7 @@ class Probe:
                              msg.header.frame_id))
 
     def _on_diagnostics(self, msg):
-        self.diagnostics += [s.message for s in msg.status if s.name == "gyropto/wave_node"]
+        self.diagnostics += [s.message for s in msg.status if s.name.rsplit("/", 1)[-1] == "wave_node"]
 
     def publish_clock(self, t_ns: int):
         msg = self._clock_type()

@@ -29,9 +29,11 @@ NODE_PARAMETERS: dict[str, Any] = {
     "joint_names": ["float_pitch", "float_yaw", "ring", "spin_axis", "flywheel"],
     "command_output": "float64",
     "command_topic": "",  # "" = the contract's coupling/cc_command; e.g. /coupling_controller/commands
-    "watchdog_period": 0.02,
     "safe_ack_timeout": 3.5,
+    "cc_applied_joint": "coupling",  # joint_states entry whose effort is the applied c_c; "" = never reported
+    "stamp_source": "header",  # header | arrival (a driver that does not stamp its joint_states)
 }
+STAMP_SOURCES = ("header", "arrival")
 
 
 @dataclass(frozen=True)
@@ -60,6 +62,15 @@ class ControllerConfig:
     # watchdog and time handling [s]
     watchdog_timeout: float
     time_jump_forward: float
+    clock_step_tolerance: float  # stamps that advance this much more than their arrival times: a clock step
+    # encoder consistency: plausibility, faults, adaptation (docs/control.md, "Faults")
+    max_acceleration: float  # [rad/s²] an encoder sample implying more (from the last good ones) is an outlier
+    outlier_counts: float  # [counts] ... and only if it departs by more than this many counts
+    fault_outliers: float  # outliers of one encoder within fault_window samples that make a fault
+    fault_window: float  # [samples]
+    fault_recovery_samples: float  # consecutive consistent samples that end a fault
+    recovery_sigma: float  # [σ] "consistent" also means a flywheel innovation below this
+    adaptation_window: float  # [samples] time constant of the spin-axis noise adaptation
     # estimator: encoders
     counts_per_rev: float
     encoder_noise: float  # [rad] standard deviation on top of quantisation
@@ -81,7 +92,8 @@ class ControllerConfig:
             number({f.name: v}, f.name, src)  # finite number
         pos = ("coupling_cc_rate_max", "law_fast_time", "law_slow_time", "law_min_speed", "law_reference_speed",
                "law_speed_scale_max", "law_slip_std_max",
-               "watchdog_timeout", "time_jump_forward", "counts_per_rev", "inertia_flywheel_polar",
+               "watchdog_timeout", "time_jump_forward", "clock_step_tolerance", "max_acceleration",
+               "outlier_counts", "recovery_sigma", "counts_per_rev", "inertia_flywheel_polar",
                "spin_axis_jerk_density", "flywheel_accel_density", "initial_speed_std", "initial_accel_std")
         for key in pos:
             check_range(key, getattr(self, key), src, gt=0.0)
@@ -95,6 +107,16 @@ class ControllerConfig:
         if not self.law_slow_time > self.law_fast_time:
             raise ConfigError(f"law_slow_time = {self.law_slow_time} in {src}: must be > law_fast_time "
                               f"({self.law_fast_time})")
+        for key in ("fault_outliers", "fault_window", "fault_recovery_samples", "adaptation_window"):
+            check_range(key, getattr(self, key), src, ge=1.0)
+            if getattr(self, key) != int(getattr(self, key)):
+                raise ConfigError(f"{key} = {getattr(self, key)} in {src}: must be a whole number of samples")
+        if not self.fault_outliers <= self.fault_window:
+            raise ConfigError(f"fault_outliers = {self.fault_outliers} in {src}: must be <= fault_window "
+                              f"({self.fault_window})")
+        if not self.clock_step_tolerance < self.time_jump_forward:
+            raise ConfigError(f"clock_step_tolerance = {self.clock_step_tolerance} in {src}: must be < "
+                              f"time_jump_forward ({self.time_jump_forward})")
         if not self.time_jump_forward > self.watchdog_timeout:
             raise ConfigError(f"time_jump_forward = {self.time_jump_forward} in {src}: must be > "
                               f"watchdog_timeout ({self.watchdog_timeout})")

@@ -1,25 +1,30 @@
 """``Controller``: estimator + law + watchdog behind one pure method, called by the node and the batch twin.
 
-    out = Controller(config).on_measurement(stamp, positions, cc_applied)
-    out.coupling_cc      # the command [N m s]
+    out = Controller(config).on_measurement(stamp, positions, cc_applied, arrival)
+    out.coupling_cc      # the command [N m s]: always the one to send
     out.estimate         # speeds, slip and variances (estimator.Estimate)
     out.diagnostics      # flat dict for /diagnostics
+    level, message, values = controller.diagnostics()
 
 ``positions`` are the encoder angles [rad] in contract joint order (float_pitch, float_yaw, ring, spin_axis,
-flywheel); the estimator uses spin_axis and flywheel. ``cc_applied`` is the c_c the hardware applied
-over the interval that ends at ``stamp`` [N m s]. Rules (DESIGN "Safety and bad input"):
+flywheel); the estimator uses spin_axis and flywheel. ``cc_applied`` is the c_c the hardware applied over the
+interval that ends at ``stamp`` [N m s], reported with the measurement, or None when the rig does not report
+it (the controller's own last command stands in, and the diagnostics say so). ``arrival`` is the caller's
+clock at reception [s] (the node's clock; the batch twin passes nothing and the stamp stands in). Rules
+(docs/control.md, "Safety"):
 
-- a stamp or angle that is NaN/Inf or beyond ``MAX_ABS_ANGLE`` → the measurement is rejected and counted,
-  the last command is held; a bad ``cc_applied`` → the last command stands in for it, counted; a
-  ``cc_applied`` within ``CC_APPLIED_MATCH`` of the last command, or equal to one of the last
-  ``CC_APPLIED_HISTORY`` commands, is taken as the last command (the report races the measurement on its own
-  topic and arrives up to several periods late; a clamping or overriding rig differs and is believed);
-- a time jump (stamp back, or forward by more than ``time_jump_forward``) → estimator and law filters
-  re-initialised from this measurement, counted;
-- the command is always within [coupling_cc_min, coupling_cc_max] and moves by at most
-  ``coupling_cc_rate_max · min(dt, watchdog_timeout)`` per measurement (a gap never licenses a jump);
-- ``on_timer(now)`` runs the watchdog: stale → the safe c_c at once; when data returns the law takes
-  over from the safe value under the rate limit.
+- a stamp or angle that is NaN/Inf, an angle beyond ``MAX_ABS_ANGLE``, a repeated or zero stamp: the sample
+  is rejected, named and counted, and answered with the held command (the safe one once stale);
+- a stamp back in time, forward by more than ``time_jump_forward``, or leaping ahead of its arrival
+  (``watchdog.judge_stamp``): estimator and law restart from this sample, named and counted;
+- an encoder sample that implies an impossible acceleration (control/health.py) is left out of the estimate;
+  ``fault_outliers`` of them within ``fault_window`` samples: an encoder fault, named; the estimator restarts
+  and the fault holds until ``fault_recovery_samples`` consistent samples in a row;
+- whenever the estimate is not trusted (waiting, restarted and not yet converged, fault, stale) the command is
+  the safe c_c, at once: the one exception to the rate limit;
+- otherwise the command follows the law's target by at most ``coupling_cc_rate_max`` times the time since the
+  last command [arrival clock; capped at ``watchdog_timeout``], across rejects, restarts and recoveries;
+- ``on_timer(now)`` runs the watchdog: stale → the safe c_c at once.
 """
 
 from __future__ import annotations
@@ -27,25 +32,40 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field
+from enum import Enum
 from typing import Sequence
 
 from gyropto_ros.control.config import ControllerConfig
 from gyropto_ros.control.estimator import Estimate, SlipEstimator
+from gyropto_ros.control.health import EncoderCheck
 from gyropto_ros.control.law import CouplingLaw
-from gyropto_ros.control.watchdog import STALE, Watchdog, time_jump
+from gyropto_ros.control.watchdog import DROPPED, STALE, Watchdog, judge_stamp
 
-CC_APPLIED_MATCH = 1.0e-3  # [N m s] a cc_applied this close to the last command is taken as that command
-CC_APPLIED_HISTORY = 64  # commands (0.32 s at 200 Hz): a cc_applied equal to one of them is a late echo
 MAX_ABS_ANGLE = 1.0e9  # [rad] sanity bound on encoder angles (163 days at 70 rad/s of an unwrapped count)
 SPIN_AXIS_INDEX, FLYWHEEL_INDEX = 3, 4  # in contract joint order
+ENCODERS = ((SPIN_AXIS_INDEX, "spin_axis"), (FLYWHEEL_INDEX, "flywheel"))
 N_JOINTS = 5
+# DiagnosticStatus levels (diagnostic_msgs), written here so the core decides them without importing ROS
+OK_LEVEL, WARN_LEVEL, ERROR_LEVEL, STALE_LEVEL = 0, 1, 2, 3
+
+
+class Mode(str, Enum):
+    WAITING = "waiting"  # no measurement accepted yet
+    TRACKING = "tracking"  # the law acts
+    HOLDING = "holding safe"  # estimate not trusted (yet): the safe c_c
+    FAULT = "encoder fault"  # an encoder's data is inconsistent: the safe c_c
+    STALE = "stale"  # measurements stopped: the safe c_c
+
+
+LEVELS = {Mode.WAITING: WARN_LEVEL, Mode.TRACKING: OK_LEVEL, Mode.HOLDING: WARN_LEVEL, Mode.FAULT: ERROR_LEVEL,
+          Mode.STALE: STALE_LEVEL}
 
 
 @dataclass(frozen=True)
 class ControllerOutput:
     coupling_cc: float  # [N m s]
     estimate: Estimate
-    accepted: bool  # False: the measurement was rejected and the last command held
+    accepted: bool  # False: the measurement was rejected (and the held or safe command answered)
     diagnostics: dict = field(default_factory=dict)
 
 
@@ -54,8 +74,10 @@ class Counters:
     measurements: int = 0
     rejected_measurements: int = 0
     rejected_cc_applied: int = 0
+    cc_applied_missing: int = 0  # measurements without a reported cc_applied (own command used)
     resets: int = 0
-    stale_events: int = 0
+    outliers: int = 0  # encoder samples judged implausible and kept out of the estimate
+    faults: int = 0
 
 
 class Controller:
@@ -68,10 +90,21 @@ class Controller:
         self.watchdog = Watchdog(config)
         self.counters = Counters()
         self.command = config.coupling_cc_safe
-        self.recent_commands: deque[float] = deque([self.command], maxlen=CC_APPLIED_HISTORY)
         self.last_stamp: float | None = None
+        self.last_arrival: float | None = None  # of the last accepted measurement
+        self.last_command_time: float | None = None  # arrival clock of the last command output
         self.last_reset_reason = ""
-        self.mode = "waiting"
+        self.last_reject_reason = ""
+        self.cc_applied_source = "none yet"
+        self.mode = Mode.WAITING
+        self.why = "no measurement yet"
+        # encoder health (control/health.py)
+        floor = config.outlier_counts * 2.0 * math.pi / config.counts_per_rev
+        self.checks = [EncoderCheck(config.max_acceleration, floor) for _ in ENCODERS]
+        self.outliers = [deque(maxlen=int(config.fault_window)) for _ in ENCODERS]
+        self.fault: str = ""  # the fault's description, "" when none
+        self.last_outlier = ""
+        self.consistent_run = 0  # consecutive consistent samples during a fault
 
     # -- configuration -------------------------------------------------------------------------------
     def reconfigure(self, config: ControllerConfig) -> None:
@@ -81,105 +114,229 @@ class Controller:
         self.law.config = config
         self.watchdog.config = config
         self.command = min(max(self.command, config.coupling_cc_min), config.coupling_cc_max)
-        self.recent_commands.append(self.command)
 
     @property
     def safe_cc(self) -> float:
         return self.config.coupling_cc_safe
 
+    @property
+    def stale(self) -> bool:
+        return self.watchdog.state == STALE
+
     # -- the measurement path ------------------------------------------------------------------------
-    def on_measurement(self, stamp: float, positions: Sequence[float], cc_applied: float,
+    def on_measurement(self, stamp: float, positions: Sequence[float], cc_applied: float | None = None,
                        arrival: float | None = None) -> ControllerOutput:
-        """One measurement → one command. ``arrival`` [s] is the caller's clock at reception (the watchdog's
-        time base); it defaults to ``stamp``."""
+        """One measurement → one command (see the module docstring)."""
         c = self.config
         self.counters.measurements += 1
-        try:
+        problem = _check(stamp, positions)
+        if arrival is None:
+            arrival = float(stamp) if _finite(stamp) else None
+        if problem is None:
             stamp = float(stamp)
-            spin_axis = float(positions[SPIN_AXIS_INDEX])
-            flywheel = float(positions[FLYWHEEL_INDEX])
-            good = len(positions) >= N_JOINTS and all(
-                math.isfinite(v) and abs(v) <= MAX_ABS_ANGLE for v in (stamp, spin_axis, flywheel))
-        except (TypeError, ValueError, IndexError):
-            good = False
-        if not good:
-            self.counters.rejected_measurements += 1
-            self.mode = "rejected"
-            return self._output(False, "measurement rejected (NaN/Inf, absurd or malformed)")
-        try:
-            applied = float(cc_applied)
-        except (TypeError, ValueError):
-            applied = float("nan")
-        if not (math.isfinite(applied) and 0.0 <= applied <= 10.0 * c.coupling_cc_max):
-            self.counters.rejected_cc_applied += 1
-            applied = self.command
-        elif abs(applied - self.command) <= CC_APPLIED_MATCH or applied in self.recent_commands:
-            # cc_applied and joint_states are separate topics: the report may be that of a sample several
-            # periods before (measured: up to 6 in lockstep). Close to the last command, or exactly one of the
-            # recent ones, it says the hardware follows the commands: the last command is what it applied over
-            # the last period. This keeps replies independent of the race (repeat runs bit for bit).
-            applied = self.command
+            verdict = judge_stamp(self.last_stamp, self.last_arrival, stamp, float(arrival), c)
+            if verdict is not None and verdict[0] in DROPPED:
+                problem = verdict[1]
+        if problem is not None:
+            return self._reject(problem, arrival)
+        arrival = float(arrival)
+        spin_axis, flywheel = float(positions[SPIN_AXIS_INDEX]), float(positions[FLYWHEEL_INDEX])
+        applied = self._applied(cc_applied)
 
         note = ""
-        jump = time_jump(self.last_stamp, stamp, c)
-        if jump:
-            self._reset(jump)
-            note = jump
-        dt_rate = 0.0 if self.last_stamp is None or jump else min(stamp - self.last_stamp, c.watchdog_timeout)
-        why = self.estimator.step(stamp, spin_axis, flywheel, applied)
-        if why and why != "initialised":
-            self.law.reset()
-            self.counters.resets += 1
-            self.last_reset_reason = why
+        if verdict is not None:  # back, forward, clock step: restart from this sample
+            self._reset(verdict[1])
+            note = verdict[1]
+        use = (self.checks[0].check(stamp, spin_axis), self.checks[1].check(stamp, flywheel))
+        why = self.estimator.step(stamp, spin_axis, flywheel, applied, use)
+        if why and why not in ("initialised", "waiting for plausible encoder samples"):
+            self._reset(why, estimator=False)
             note = why
-        self.last_stamp = stamp
-        if self.watchdog.feed(stamp if arrival is None else float(arrival)):
-            note = note or "measurements resumed"
+        note = self._encoder_health(use, stamp) or note
+        self.last_stamp, self.last_arrival = stamp, arrival
+        if self.watchdog.feed(arrival):
+            note = "measurements resumed" + (f"; {note}" if note else "")
         estimate = self.estimator.estimate()
         target = self.law.target(stamp, estimate)
-        self.command = self.law.limit(self.command, target, dt_rate)
-        self.recent_commands.append(self.command)
-        self.mode = "tracking" if self.law.state.terms.get("trusted") else "holding safe (estimate not trusted)"
+        trusted = self._trusted(estimate)
+        if trusted:
+            self.command = self.law.limit(self.command, target, self._rate_window(arrival))
+            self.mode = Mode.TRACKING if self.law.state.terms.get("trusted") else Mode.HOLDING
+            if self.mode is Mode.HOLDING:
+                self.why = "law holds the safe c_c (flywheel below law_min_speed or estimate too uncertain)"
+        else:
+            self.command = c.coupling_cc_safe
+        self.last_command_time = arrival
         return self._output(True, note, estimate, target)
 
     def on_timer(self, now: float) -> ControllerOutput | None:
         """Watchdog tick at ``now`` [s] (arrival clock). Returns the safe-c_c output when the measurements
         have just become stale, else None."""
         if self.watchdog.check(now):
-            self.counters.stale_events += 1
             self.command = self.config.coupling_cc_safe
-            self.recent_commands.append(self.command)
-            self.mode = "stale"
-            return self._output(False, f"no measurement for > {self.config.watchdog_timeout} s: safe c_c")
+            self.last_command_time = now
+            self.mode = Mode.STALE
+            self.why = f"no measurement for > {self.config.watchdog_timeout:g} s"
+            return self._output(False, self.why)
         return None
 
-    @property
-    def stale(self) -> bool:
-        return self.watchdog.state == STALE
+    def hold_safe(self, now: float | None, why: str) -> float:
+        """Command the safe c_c now (deactivation, exit): the law restarts from it, under the rate limit, when
+        measurements are answered again. Returns the command [N m s]."""
+        self.command = self.config.coupling_cc_safe
+        self.law.reset()
+        self.mode, self.why = Mode.HOLDING, why
+        if now is not None:
+            self.last_command_time = now
+        return self.command
 
-    def _reset(self, reason: str) -> None:
-        self.estimator.reset()
+    def diagnostics(self) -> tuple[int, str, dict]:
+        """(level, message, values) of the controller's DiagnosticStatus now; the message names the mode, the
+        reason and the command actually sent."""
+        out = self._output(True, "")
+        return self._level(), self._message(), out.diagnostics
+
+    # -- pieces --------------------------------------------------------------------------------------
+    def _reject(self, problem: str, arrival: float | None) -> ControllerOutput:
+        self.counters.rejected_measurements += 1
+        self.last_reject_reason = problem
+        if (arrival is not None and self.watchdog.last is not None and math.isfinite(arrival)
+                and arrival - self.watchdog.last > self.config.watchdog_timeout):
+            self.watchdog.check(arrival)  # stale: the answer is the safe c_c
+            self.command = self.config.coupling_cc_safe
+            self.mode = Mode.STALE
+            self.why = f"only rejected measurements for > {self.config.watchdog_timeout:g} s ({problem})"
+        if arrival is not None and math.isfinite(arrival):
+            self.last_command_time = arrival
+        return self._output(False, f"measurement rejected: {problem}")
+
+    def _applied(self, cc_applied: float | None) -> float:
+        """The c_c applied over the last interval: reported, or the last command."""
+        if cc_applied is None:
+            self.counters.cc_applied_missing += 1
+            self.cc_applied_source = "own command (not reported)"
+            return self.command
+        try:
+            applied = float(cc_applied)
+        except (TypeError, ValueError):
+            applied = float("nan")
+        if not (math.isfinite(applied) and 0.0 <= applied <= 10.0 * self.config.coupling_cc_max):
+            self.counters.rejected_cc_applied += 1
+            self.cc_applied_source = f"own command (reported {cc_applied!r} rejected)"
+            return self.command
+        self.cc_applied_source = "reported"
+        return applied
+
+    def _encoder_health(self, use: tuple[bool, bool], stamp: float) -> str:
+        """Count each encoder's outliers; ``fault_outliers`` within ``fault_window`` samples make a fault (the
+        estimator restarts; the fault holds until ``fault_recovery_samples`` consecutive samples are plausible
+        and the flywheel's innovation stays below ``recovery_sigma``). Returns the text of a fault that
+        starts or ends, else ""."""
+        c = self.config
+        started = ""
+        for i, (_, name) in enumerate(ENCODERS):
+            window = self.outliers[i]
+            window.append(not use[i])
+            if not use[i]:
+                self.counters.outliers += 1
+                self.last_outlier = (f"{name} at {stamp:.6f} s: implied acceleration "
+                                     f"{self.checks[i].acceleration:.3g} rad/s²")
+            if sum(window) >= c.fault_outliers:
+                a = self.checks[i].acceleration
+                started = started or (f"encoder fault on {name}: {sum(window)} implausible samples in the last "
+                                      f"{len(window)} (implied acceleration {a:.3g} rad/s²): stuck, jumping or "
+                                      "noisy encoder")
+        if started:
+            if not self.fault:
+                self.counters.faults += 1
+            self.fault = started
+            self.consistent_run = 0
+            for window in self.outliers:
+                window.clear()
+            self._reset(started, checks=False)  # re-lock the estimate onto the data
+            return started
+        if self.fault:
+            z_fly = self.estimator.innovation_sigma[1]
+            consistent = all(use) and self.estimator.initialised and math.isfinite(z_fly) and z_fly < c.recovery_sigma
+            self.consistent_run = self.consistent_run + 1 if consistent else 0
+            if self.consistent_run >= c.fault_recovery_samples:
+                ended = f"encoder data consistent again ({self.fault})"
+                self.fault = ""
+                return ended
+        return ""
+
+    def _trusted(self, estimate: Estimate) -> bool:
+        c = self.config
+        if self.fault:
+            self.mode, self.why = Mode.FAULT, self.fault
+            return False
+        if not (math.isfinite(estimate.slip_variance) and estimate.slip_std <= c.law_slip_std_max):
+            self.mode = Mode.HOLDING
+            self.why = ("estimate not trusted yet: slip σ "
+                        f"{estimate.slip_std:.3g} rad/s > law_slip_std_max {c.law_slip_std_max:g}"
+                        + (f" (restarted: {self.last_reset_reason})" if self.last_reset_reason else ""))
+            return False
+        return True
+
+    def _rate_window(self, now: float) -> float:
+        """Seconds of rate allowance for this command: the arrival time since the last command, at most
+        ``watchdog_timeout`` (a silence never licenses a jump)."""
+        if self.last_command_time is None:
+            return 0.0
+        return min(max(now - self.last_command_time, 0.0), self.config.watchdog_timeout)
+
+    def _reset(self, reason: str, estimator: bool = True, checks: bool = True) -> None:
+        """Restart the estimate (and the law's filters) from the next sample. ``checks`` False keeps the
+        encoders' last good samples, against which a faulty encoder stays implausible."""
+        if estimator:
+            self.estimator.reset()
+        if checks:
+            for check in self.checks:
+                check.reset()
         self.law.reset()
         self.counters.resets += 1
         self.last_reset_reason = reason
+
+    def _level(self) -> int:
+        return LEVELS[self.mode]
+
+    def _message(self) -> str:
+        cc = f"c_c {self.command:.4g} N m s"
+        if self.mode is Mode.TRACKING:
+            return f"tracking: {cc}"
+        if self.mode is Mode.WAITING:
+            return f"waiting for measurements: safe {cc}"
+        return f"{self.mode.value}: {self.why}: safe {cc}" if self.command == self.safe_cc else \
+            f"{self.mode.value}: {self.why}: {cc}"
 
     def _output(self, accepted: bool, note: str, estimate: Estimate | None = None,
                 target: float | None = None) -> ControllerOutput:
         est = estimate if estimate is not None else self.estimator.estimate()
         k = self.counters
         diag = {
-            "mode": self.mode,
+            "mode": self.mode.value,
+            "level": self._level(),
+            "message": self._message(),
             "watchdog": self.watchdog.state,
             "note": note,
             "coupling_cc": self.command,
             "target": self.command if target is None else target,
             "measurements": k.measurements,
             "rejected_measurements": k.rejected_measurements,
+            "last_reject_reason": self.last_reject_reason,
             "rejected_cc_applied": k.rejected_cc_applied,
+            "cc_applied_source": self.cc_applied_source,
             "resets": k.resets,
             "last_reset_reason": self.last_reset_reason,
-            "stale_events": k.stale_events,
+            "stale_events": self.watchdog.stale_events,
+            "outliers": k.outliers,
+            "last_outlier": self.last_outlier,
+            "faults": k.faults,
+            "fault": self.fault,
             "nis": self.estimator.nis,
+            "innovation_spin_axis_sigma": self.estimator.innovation_sigma[0],
+            "innovation_flywheel_sigma": self.estimator.innovation_sigma[1],
+            "spin_axis_noise_scale": self.estimator.adaptation[0],
             "slip": est.slip,
             "slip_std": est.slip_std if math.isfinite(est.slip_variance) else float("nan"),
         }
@@ -187,3 +344,26 @@ class Controller:
             if key != "trusted":
                 diag[f"law_{key}"] = value
         return ControllerOutput(self.command, est, accepted, diag)
+
+
+def _finite(value) -> bool:
+    try:
+        return math.isfinite(float(value))
+    except (TypeError, ValueError):
+        return False
+
+
+def _check(stamp, positions) -> str | None:
+    """Why the measurement cannot be used at all (bad stamp, missing or bad encoder angle), or None."""
+    try:
+        if not math.isfinite(float(stamp)):
+            return f"stamp {stamp!r} is not finite"
+        if len(positions) < N_JOINTS:
+            return f"{len(positions)} positions, {N_JOINTS} expected"
+        for index, name in ENCODERS:
+            value = float(positions[index])
+            if not (math.isfinite(value) and abs(value) <= MAX_ABS_ANGLE):
+                return f"{name} angle {value!r} is NaN/Inf, absurd or missing"
+    except (TypeError, ValueError):
+        return "malformed measurement"
+    return None

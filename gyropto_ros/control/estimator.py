@@ -1,4 +1,4 @@
-"""Slip estimator: a linear time-varying Kalman filter (filterpy) on the encoder angles.
+"""Slip estimator: a linear time-varying Kalman filter on the encoder angles.
 
 State ``x = [θ, θ̇, θ̈, ϑ, ϑ̇]``: spin-axis angle, speed and acceleration, flywheel angle and speed
 [rad, rad/s, rad/s²]. Measurements: the spin-axis and flywheel encoder angles ``z = [θ, ϑ]`` [rad].
@@ -15,6 +15,10 @@ plus ``encoder_noise²``. Angles: the innovation is wrapped to (−π, π], so e
 angles and encoders that count on are handled alike; this needs the motion between samples to be
 predicted to better than π (a re-initialisation is forced when the predicted angle spread exceeds
 ``AMBIGUOUS_ANGLE_STD``). Slip ``ϑ̇ − θ̇`` [rad/s] and its variance follow from the state and covariance.
+
+The filter's two steps are written out here (``_Kalman``: predict, and the Joseph-form update, the forms
+filterpy's ``KalmanFilter`` uses): importing filterpy pulled in scipy.stats and cost 0.9 s of every
+controller start-up, for two matrix products (docs/benchmarks.md).
 """
 
 from __future__ import annotations
@@ -23,7 +27,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from filterpy.kalman import KalmanFilter
 
 from gyropto_ros.control.config import ControllerConfig
 
@@ -32,10 +35,13 @@ SPIN_ANGLE, SPIN_SPEED, SPIN_ACCEL, FLY_ANGLE, FLY_SPEED = range(N_STATES)
 AMBIGUOUS_ANGLE_STD = math.pi / 3  # [rad] beyond this a wrapped innovation may pick the wrong turn
 _H = np.array([[1.0, 0, 0, 0, 0], [0, 0, 0, 1.0, 0]])
 _EYE = np.eye(2 * N_STATES)
+_EYE5 = np.eye(N_STATES)
 _TWO_PI = 2.0 * math.pi
 DT_RESOLUTION = 1e-6  # [s] sample intervals are discretised to the microsecond (see transition)
 CC_RESOLUTION = 1e-4  # [N m s] c_c resolution of the discretisation (see transition)
 CACHE_SIZE = 1024  # recent (dt, c_c) discretisations kept
+ADAPTATION_STEP = 10.0  # largest (z² − 1) one sample may feed into the noise adaptation
+ADAPTATION_MAX = 1.0e4  # largest process-noise scale
 
 
 def wrap(angle):
@@ -90,16 +96,37 @@ class Estimate:
         return math.sqrt(max(self.slip_variance, 0.0))
 
 
+class _Kalman:
+    """State ``x`` (column), covariance ``P``, encoder noise ``R``; predict and update (Joseph form)."""
+
+    def __init__(self):
+        self.x = np.zeros((N_STATES, 1))
+        self.P = np.eye(N_STATES)
+        self.R = np.eye(2)
+
+    def predict(self, F: np.ndarray, Q: np.ndarray) -> None:
+        self.x = F @ self.x
+        self.P = F @ self.P @ F.T + Q
+
+    def update(self, y: np.ndarray, s: np.ndarray, rows: slice = slice(0, 2)) -> None:
+        """Update with the innovation ``y`` of the measurement ``rows`` and its covariance ``s``."""
+        h = _H[rows]
+        gain = self.P @ h.T @ (_inv2(s) if s.shape == (2, 2) else 1.0 / s)
+        self.x = self.x + gain @ y.reshape(-1, 1)
+        joseph = _EYE5 - gain @ h
+        self.P = joseph @ self.P @ joseph.T + gain @ self.R[rows, rows] @ gain.T
+
+
 class SlipEstimator:
     """Kalman filter on encoder angles; see the module docstring. ``step`` once per measurement."""
 
     def __init__(self, config: ControllerConfig):
-        self.kf = KalmanFilter(dim_x=N_STATES, dim_z=2)
-        self.kf.H = _H.copy()
-        self.kf.inv = _inv2  # S is 2×2: the closed form is 5× cheaper than numpy.linalg.inv
+        self.kf = _Kalman()
         self.configure(config)
         self.stamp: float | None = None
         self.nis: float = float("nan")
+        self.innovation_sigma: tuple[float, float] = (float("nan"), float("nan"))  # (spin_axis, flywheel)
+        self.adaptation: tuple[float, float] = (1.0, 1.0)  # process-noise scale (spin_axis, flywheel), see _adapt
 
     def configure(self, config: ControllerConfig) -> None:
         """Take new noise and rig parameters; the state is kept."""
@@ -126,9 +153,13 @@ class SlipEstimator:
         self.kf.P = np.diag([r, c.initial_speed_std**2, c.initial_accel_std**2, r, c.initial_speed_std**2])
         self.stamp = stamp
         self.nis = float("nan")
+        self.innovation_sigma = (float("nan"), float("nan"))
+        self.adaptation = (1.0, 1.0)
 
-    def _van_loan_parts(self) -> tuple[np.ndarray, np.ndarray]:
-        """Van Loan's block matrix per unit dt, split as ``base + coupling_cc · per_cc``."""
+    def _van_loan_parts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Van Loan's block matrix per unit dt, split as ``base + coupling_cc · per_cc``, with the noise block
+        of the spin axis and of the flywheel given apart (``q_spin``, ``q_fly``: the discrete Q is linear in
+        each, so the adapted densities scale them without a new matrix exponential)."""
         c = self.config
         jp = c.inertia_flywheel_polar
         a0 = np.zeros((N_STATES, N_STATES))
@@ -136,23 +167,29 @@ class SlipEstimator:
         a0[FLY_SPEED, FLY_SPEED] = -c.generator_cg / jp
         a1 = np.zeros((N_STATES, N_STATES))
         a1[FLY_SPEED, SPIN_SPEED], a1[FLY_SPEED, FLY_SPEED] = 1.0 / jp, -1.0 / jp
-        qc = np.zeros((N_STATES, N_STATES))
-        qc[SPIN_ACCEL, SPIN_ACCEL] = c.spin_axis_jerk_density
-        qc[FLY_SPEED, FLY_SPEED] = c.flywheel_accel_density
         base = np.zeros((2 * N_STATES, 2 * N_STATES))
-        base[:N_STATES, :N_STATES], base[:N_STATES, N_STATES:], base[N_STATES:, N_STATES:] = -a0, qc, a0.T
+        base[:N_STATES, :N_STATES], base[N_STATES:, N_STATES:] = -a0, a0.T
         per_cc = np.zeros_like(base)
         per_cc[:N_STATES, :N_STATES], per_cc[N_STATES:, N_STATES:] = -a1, a1.T
-        return base, per_cc
+        q_spin, q_fly = np.zeros_like(base), np.zeros_like(base)
+        q_spin[SPIN_ACCEL, N_STATES + SPIN_ACCEL] = c.spin_axis_jerk_density
+        q_fly[FLY_SPEED, N_STATES + FLY_SPEED] = c.flywheel_accel_density
+        return base, per_cc, q_spin, q_fly
 
     def transition(self, dt: float, coupling_cc: float) -> tuple[np.ndarray, np.ndarray]:
-        """Exact discretisation (F, Q) over ``dt`` [s] with the applied ``coupling_cc`` [N m s] (Van Loan).
+        """Exact discretisation (F, Q) over ``dt`` [s] with the applied ``coupling_cc`` [N m s] (Van Loan), the
+        process noise densities scaled by the adaptation factors ``adaptation`` (spin_axis, flywheel).
 
         ``dt`` is taken to the microsecond (``DT_RESOLUTION``; at 70 rad/s that moves a prediction by
         < 4e-5 rad, a tenth of the encoder's quantisation noise) and ``coupling_cc`` to 1e-4 N m s
         (``CC_RESOLUTION``; the flywheel torque then errs by < 5e-5·|slip| N m, ~1e-4 of the process noise
         per sample) so that a fixed-rate stream — whose stamp differences wobble in the last float digits —,
         a jittery rig and a moving c_c all hit the cache of recent (dt, c_c) pairs (``CACHE_SIZE``)."""
+        f, q_spin, q_fly = self._discretised(dt, coupling_cc)
+        return f, self.adaptation[0] * q_spin + self.adaptation[1] * q_fly
+
+    def _discretised(self, dt: float, coupling_cc: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(F, Q of the spin-axis noise, Q of the flywheel noise) over ``dt`` at ``coupling_cc``, cached."""
         steps = round(dt / DT_RESOLUTION)
         cc_steps = round(coupling_cc / CC_RESOLUTION)
         key = (steps, cc_steps)
@@ -162,24 +199,33 @@ class SlipEstimator:
         dt, coupling_cc = steps * DT_RESOLUTION, cc_steps * CC_RESOLUTION
         if self._parts is None:
             self._parts = self._van_loan_parts()
-        base, per_cc = self._parts
-        m = (base + coupling_cc * per_cc) * dt
+        base, per_cc, q_spin, q_fly = self._parts
         jp = self.config.inertia_flywheel_polar
         norm = dt * max(1.0 + coupling_cc / jp, 1.0 + (coupling_cc + self.config.generator_cg) / jp)
-        e = _expm(m, norm)
-        f = e[N_STATES:, N_STATES:].T
-        qd = f @ e[:N_STATES, N_STATES:]
-        qd = 0.5 * (qd + qd.T)
+        dynamics = (base + coupling_cc * per_cc) * dt
+        out = []
+        for q in (q_spin, q_fly):
+            e = _expm(dynamics + q * dt, norm)
+            f = e[N_STATES:, N_STATES:].T
+            qd = f @ e[:N_STATES, N_STATES:]
+            out.append(0.5 * (qd + qd.T))
         if len(self._cache) >= CACHE_SIZE:
             self._cache.pop(next(iter(self._cache)))  # the oldest entry
-        self._cache[key] = (f, qd)
-        return f, qd
+        self._cache[key] = (f, out[0], out[1])
+        return self._cache[key]
 
-    def step(self, stamp: float, spin_axis: float, flywheel: float, coupling_cc: float) -> str | None:
+    def step(self, stamp: float, spin_axis: float, flywheel: float, coupling_cc: float,
+             use: tuple[bool, bool] = (True, True)) -> str | None:
         """Predict to ``stamp`` [s] (from the last one) with the applied ``coupling_cc`` [N m s] over the
-        interval, then update with the encoder angles [rad]. Returns a reason string when the filter
-        (re)initialised instead, else None. Stamps must not go back (the controller checks)."""
+        interval, then update with the encoder angles [rad] that ``use`` allows (spin_axis, flywheel: an
+        encoder sample judged implausible is left out; none: prediction only). Returns a reason string when
+        the filter (re)initialised instead, else None. Stamps must not go back (the controller checks).
+
+        ``innovation_sigma`` (spin_axis, flywheel) is each innovation in units of its predicted standard
+        deviation and ``nis`` their normalised square, before the update."""
         if self.stamp is None:
+            if not all(use):
+                return "waiting for plausible encoder samples"
             self._initialise(stamp, spin_axis, flywheel)
             return "initialised"
         dt = stamp - self.stamp
@@ -188,21 +234,43 @@ class SlipEstimator:
             f, qd = self.transition(dt, coupling_cc)
             kf.predict(F=f, Q=qd)
         if max(kf.P[SPIN_ANGLE, SPIN_ANGLE], kf.P[FLY_ANGLE, FLY_ANGLE]) > AMBIGUOUS_ANGLE_STD**2:
+            if not all(use):
+                self.stamp = stamp
+                return None
             self._initialise(stamp, spin_axis, flywheel)
             return "angle ambiguous after a gap"
         h_spin, h_fly = float(kf.x[SPIN_ANGLE, 0]), float(kf.x[FLY_ANGLE, 0])
-        # the measurement moved to the turn nearest the prediction: a wrapped innovation
-        z = np.array([[h_spin + _wrap1(spin_axis - h_spin)], [h_fly + _wrap1(flywheel - h_fly)]])
-        kf.update(z)
-        y = kf.y[:, 0]
-        self.nis = float(y @ kf.SI @ y)
+        # the innovation wrapped to the turn nearest the prediction (encoders that wrap or count on alike)
+        y = np.array([_wrap1(spin_axis - h_spin), _wrap1(flywheel - h_fly)])
+        s = np.array([[kf.P[SPIN_ANGLE, SPIN_ANGLE], kf.P[SPIN_ANGLE, FLY_ANGLE]],
+                      [kf.P[FLY_ANGLE, SPIN_ANGLE], kf.P[FLY_ANGLE, FLY_ANGLE]]]) + kf.R
+        self.innovation_sigma = (abs(y[0]) / math.sqrt(s[0, 0]), abs(y[1]) / math.sqrt(s[1, 1]))
+        self.nis = float(y @ _inv2(s) @ y)
+        self.stamp = stamp
+        if any(use):
+            self._adapt(use)
+            rows = slice(0, 2) if all(use) else (slice(0, 1) if use[0] else slice(1, 2))
+            kf.update(y[rows], s[rows, rows], rows)
         kf.x[SPIN_ANGLE, 0] = _wrap1(float(kf.x[SPIN_ANGLE, 0]))
         kf.x[FLY_ANGLE, 0] = _wrap1(float(kf.x[FLY_ANGLE, 0]))
-        self.stamp = stamp
         if not math.isfinite(float(kf.x.sum()) + float(kf.P.sum())):  # NaN/Inf anywhere propagates
             self._initialise(stamp, spin_axis, flywheel)
             return "filter diverged"
         return None
+
+    def _adapt(self, use: tuple[bool, bool]) -> None:
+        """Covariance matching of the spin axis: its white-jerk density is scaled so that its squared normalised
+        innovation averages about 1 (the density tuned in a calm sea is 25–100× overconfident in an energetic
+        one: docs/control.md). Multiplicative, bounded per sample (``ADAPTATION_STEP``), between 1 (the
+        configured density is the floor) and ``ADAPTATION_MAX``, time constant ``adaptation_window``
+        samples; a spin-axis sample left out does not adapt. The flywheel's model is physics (c_c, c_g, Jp)
+        and stays as configured, so its innovations keep judging the two encoders against each other."""
+        if not use[0]:
+            return
+        z = self.innovation_sigma[0]
+        step = min(max(z * z - 1.0, -1.0), ADAPTATION_STEP)
+        scale = min(max(self.adaptation[0] * math.exp(step / self.config.adaptation_window), 1.0), ADAPTATION_MAX)
+        self.adaptation = (scale, 1.0)
 
     def estimate(self) -> Estimate:
         if self.stamp is None:

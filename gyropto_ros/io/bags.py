@@ -45,7 +45,6 @@ CONTRACT_OFFERS = {
     contract.absolute(contract.JOINT_STATES): contract.MEASUREMENT_PUBLISH,
     contract.absolute(contract.GENERATOR_POWER): contract.MEASUREMENT_PUBLISH,
     contract.absolute(contract.CC_COMMAND): contract.COMMAND,
-    contract.absolute(contract.CC_APPLIED): contract.MEASUREMENT_PUBLISH,
     contract.absolute(contract.CONTROLLER_ESTIMATE): contract.MEASUREMENT_PUBLISH,
     contract.absolute(contract.SIM_TRUTH): contract.MEASUREMENT_PUBLISH,
     contract.DIAGNOSTICS: contract.DIAGNOSTICS_QOS,

@@ -82,7 +82,7 @@ class ClosedLoop:
 
     def _on_diagnostics(self, msg) -> None:
         for s in msg.status:
-            if s.name == "bag_record":
+            if s.name.rsplit("/", 1)[-1] == "bag_record":
                 for kv in s.values:
                     if kv.key == contract.CLOCK:
                         self.recorded_clock = int(kv.value)

@@ -24,7 +24,6 @@ WAVE_DESCRIPTION = "wave/description"  # std_msgs/String (JSON), latched: the se
 JOINT_STATES = "joint_states"  # sensor_msgs/JointState, measured
 GENERATOR_POWER = "generator/power"  # std_msgs/Float64 [W]
 CC_COMMAND = "coupling/cc_command"  # std_msgs/Float64 [N m s]
-CC_APPLIED = "coupling/cc_applied"  # std_msgs/Float64 [N m s]
 CONTROLLER_ESTIMATE = "controller/estimate"  # sensor_msgs/JointState
 SIM_TRUTH = "sim/truth"  # sensor_msgs/JointState, noise-free
 DIAGNOSTICS = "/diagnostics"  # diagnostic_msgs/DiagnosticArray
@@ -37,6 +36,9 @@ RING = "ring"
 SPIN_AXIS = "spin_axis"
 FLYWHEEL = "flywheel"
 JOINT_NAMES = (FLOAT_PITCH, FLOAT_YAW, RING, SPIN_AXIS, FLYWHEEL)
+# a pseudo-joint of joint_states and sim/truth: effort = the c_c [N m s] applied over the period ending at the
+# stamp (position and velocity NaN); a rig that does not report it leaves it out (io/convert.py)
+COUPLING = "coupling"
 
 # message types by topic, as "package/msg/Type" (what rosbag2 stores)
 TOPIC_TYPES = {
@@ -45,7 +47,6 @@ TOPIC_TYPES = {
     JOINT_STATES: "sensor_msgs/msg/JointState",
     GENERATOR_POWER: "std_msgs/msg/Float64",
     CC_COMMAND: "std_msgs/msg/Float64",
-    CC_APPLIED: "std_msgs/msg/Float64",
     CONTROLLER_ESTIMATE: "sensor_msgs/msg/JointState",
     SIM_TRUTH: "sensor_msgs/msg/JointState",
     DIAGNOSTICS: "diagnostic_msgs/msg/DiagnosticArray",
@@ -65,7 +66,7 @@ MEASUREMENT_PUBLISH = QoSProfile(
     depth=1000, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
     durability=DurabilityPolicy.VOLATILE)
 MEASUREMENT_SUBSCRIBE = QoSProfile(
-    depth=50, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST,
+    depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT, history=HistoryPolicy.KEEP_LAST,
     durability=DurabilityPolicy.VOLATILE)
 # Commands: RELIABLE; subscribers apply them in order, so the newest wins. Depth 1000, not DESIGN's 1: with
 # a shallow writer history a recorder that falls behind under load loses commands (seen at 200 Hz with 1

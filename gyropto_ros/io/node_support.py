@@ -4,6 +4,7 @@ declaration with validation errors that name the parameter, and diagnostics mess
 from __future__ import annotations
 
 import faulthandler
+import os
 import sys
 import traceback
 from pathlib import Path
@@ -16,7 +17,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
-from gyropto_ros.config import ConfigError
+from gyropto_ros.config import ConfigError, config_path
 from gyropto_ros.io.stop import StopRequest, StopRequested
 
 RCLError = _rclpy.RCLError
@@ -36,6 +37,7 @@ def run_node(factory: Callable[[], Node], args=None, spin: Callable[[Node, StopR
     it was raised, the node still closes, and the exit code is 1. A crash in native code prints the Python
     stack of every thread to stderr (faulthandler) before the process dies."""
     faulthandler.enable()
+    use_package_middleware_profile()
     stop = StopRequest()
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
@@ -79,6 +81,17 @@ def run_node(factory: Callable[[], Node], args=None, spin: Callable[[Node, StopR
     return code
 
 
+def log_at(logger, level: str, text: str) -> None:
+    """Log ``text`` at ``level`` ("info", "warning", "error"). rclpy refuses a call site whose severity
+    changes between calls (ValueError): one call site per severity."""
+    if level == "info":
+        logger.info(text)
+    elif level == "warning":
+        logger.warning(text)
+    else:
+        logger.error(text)
+
+
 def destroy_lifecycle_state_machine(node) -> None:
     """Destroy what rclpy's ``LifecycleNode.destroy_node`` leaves behind: its rcl lifecycle state machine, which
     holds the rcl node. Left alone, the node and its DDS participant outlive ``rclpy.shutdown`` until the
@@ -87,6 +100,22 @@ def destroy_lifecycle_state_machine(node) -> None:
     machine = getattr(node, "_state_machine", None)
     if machine is not None:
         machine.destroy_when_not_in_use()
+
+
+FASTDDS_PROFILES = "FASTRTPS_DEFAULT_PROFILES_FILE"
+
+
+def use_package_middleware_profile() -> None:
+    """With Fast DDS (the Jazzy default) and no profile of the user's, load config/fastdds_profiles.xml: its
+    writers heartbeat every 100 ms, so a delivery is confirmed within that (the default is up to 3 s)."""
+    if os.environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp") != "rmw_fastrtps_cpp" or FASTDDS_PROFILES in os.environ:
+        return
+    try:
+        profile = config_path("fastdds_profiles.xml")
+    except ConfigError:  # no config folder found: the middleware's defaults
+        return
+    if profile.is_file():
+        os.environ[FASTDDS_PROFILES] = str(profile)
 
 
 def _spin_node(node: Node, stop: StopRequest) -> None:

@@ -81,8 +81,10 @@ class StopRequest:
 
     def close(self, restore: bool = True) -> None:
         """Stop the relay and destroy the guard condition (before the context shuts down). ``restore`` puts
-        the previous signal handlers back; a node's ``main`` keeps ours to the end, so that a second signal
-        during the last teardown cannot raise KeyboardInterrupt."""
+        the previous signal handlers back; a node's ``main`` (``restore`` False) ignores the two signals from
+        here to the process's end instead: a second signal during the last teardown (a launch's SIGTERM after
+        its SIGINT) then neither raises KeyboardInterrupt nor kills an exit that already did what it must
+        (Python's finalization resets its own handlers to the default, never SIG_IGN)."""
         if self._relay is not None:
             self._closing = True
             os.write(self._write_fd, _WAKE)
@@ -91,9 +93,8 @@ class StopRequest:
         if self.guard is not None:
             self.guard.destroy()
             self.guard = None
-        if restore:
-            signal.set_wakeup_fd(self._previous_wakeup)
-            for s, handler in self._previous.items():
-                signal.signal(s, handler)
-            os.close(self._read_fd)
-            os.close(self._write_fd)
+        signal.set_wakeup_fd(self._previous_wakeup)
+        for s, handler in self._previous.items():
+            signal.signal(s, handler if restore else signal.SIG_IGN)
+        os.close(self._read_fd)
+        os.close(self._write_fd)

@@ -1,9 +1,10 @@
 """``gyropto analyze BAG``: the main job's summary and plots, from any rosbag2 bag of the topic contract
 (a rig recording as much as a simulation).
 
-Needed in the bag: ``joint_states`` or ``sim/truth`` (speeds), ``generator/power``,
-``coupling/cc_command`` and ``coupling/cc_applied``; used when present: ``sim/truth`` (noise-free speeds,
-true slip), ``controller/estimate`` (estimated slip), ``wave/description`` (ω0). A bag that lacks what
+Needed in the bag: ``joint_states`` or ``sim/truth`` (speeds), ``generator/power`` and
+``coupling/cc_command``; used when present: the ``coupling`` entry of joint_states (the applied c_c; without
+it the command stands in), ``sim/truth`` (noise-free speeds, true slip), ``controller/estimate`` (estimated
+slip), ``wave/description`` (ω0). A bag that lacks what
 is needed, or that is truncated or corrupt, is a one-line error and exit code 2.
 
 The time base is the joint_states (or truth) ``header.stamp``; topics without a header are placed on it
@@ -40,12 +41,14 @@ def _topics():
 
     a = contract.absolute
     return {name: a(getattr(contract, name)) for name in (
-        "JOINT_STATES", "SIM_TRUTH", "GENERATOR_POWER", "CC_COMMAND", "CC_APPLIED", "CONTROLLER_ESTIMATE",
+        "JOINT_STATES", "SIM_TRUTH", "GENERATOR_POWER", "CC_COMMAND", "CONTROLLER_ESTIMATE",
         "WAVE_DESCRIPTION")}
 
 
 def _stamp(msg) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+    from gyropto_ros.io.convert import stamp_seconds
+
+    return stamp_seconds(msg.header.stamp)
 
 
 def _joint(msgs, name: str, field: str) -> np.ndarray:
@@ -122,7 +125,7 @@ def record_from_bag(path, omega0: float | None = None) -> RunRecord:
     missing = []
     if top["JOINT_STATES"] not in have and top["SIM_TRUTH"] not in have:
         missing.append(f"{top['JOINT_STATES']} or {top['SIM_TRUTH']}")
-    missing += [top[k] for k in ("GENERATOR_POWER", "CC_COMMAND", "CC_APPLIED") if top[k] not in have]
+    missing += [top[k] for k in ("GENERATOR_POWER", "CC_COMMAND") if top[k] not in have]
     if missing:
         raise AnalyzeError(f"bag {path}: missing contract topics (absent or empty): {', '.join(missing)}; "
                            f"it has {', '.join(sorted(have)) or 'no messages'}")
@@ -155,7 +158,7 @@ def record_from_bag(path, omega0: float | None = None) -> RunRecord:
         msgs = data.get(top[key], [])
         values = np.array([m.data for _, m in msgs], dtype=float)
         if truth and len(msgs) == len(truth) and use_headers:
-            # a lockstep recording: the k-th power/cc_applied is published with the k-th sim/truth sample and
+            # a lockstep recording: the k-th power is published with the k-th sim/truth sample and
             # the k-th command answers it; by index is exact, receive times mapped to sim time are not
             return _sample(t, np.array([_stamp(m) for _, m in truth]), values)
         return _sample(t, run_time([s for s, _ in msgs]), values)
@@ -185,11 +188,17 @@ def record_from_bag(path, omega0: float | None = None) -> RunRecord:
         if not np.isfinite(slip_estimate).any():
             slip_estimate = None
 
+    cc_command = scalar("CC_COMMAND")
+    cc_applied = _joint([m for _, m in base], contract.COUPLING, "effort")  # on the base's own time line
+    if not np.isfinite(cc_applied).any():  # a rig that does not report it: the command stands in
+        cc_applied = cc_command
+        source += "; no applied c_c in joint_states: the command stands in"
+
     if omega0 is None:
         omega0 = _omega0(data.get(top["WAVE_DESCRIPTION"], []))
     return RunRecord(
         t=t - t0, ring_speed=ring, flywheel_speed=flywheel, generator_power=scalar("GENERATOR_POWER"),
-        cc_command=scalar("CC_COMMAND"), cc_applied=scalar("CC_APPLIED"), omega0=omega0,
+        cc_command=cc_command, cc_applied=cc_applied, omega0=omega0,
         spin_axis_speed=spin if np.isfinite(spin).any() else None, slip_estimate=slip_estimate,
         slip_true=slip_true, source=f"{path} ({source})")
 

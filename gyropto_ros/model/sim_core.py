@@ -389,7 +389,7 @@ class SimSample:
     measured_positions: np.ndarray  # rad, quantised + noise
     measured_velocities: np.ndarray  # rad/s, + noise
     generator_power: float  # W
-    coupling_cc: float  # N m s, applied over the next period
+    coupling_cc: float  # N m s, applied over the period that ends at ``time`` (at t = 0: the initial c_c)
     waves_held: bool  # the excitation at this instant used held η
 
 
@@ -429,6 +429,7 @@ class SimCore:
         self.sensors = SensorModel(config.sensor)
         self.x = np.array(x0, dtype=float)
         self.period_index = 0  # t = period_index · T
+        self.last_period_cc = self.coupling.applied  # the c_c the last step() integrated with
         self._excitation: _GridExcitation | None = None
         self._excitation_held = False
         # lockstep bookkeeping
@@ -549,7 +550,7 @@ class SimCore:
         mp, mv = self.sensors.measure(positions, velocities)
         self.commands_since_publish = 0
         return SimSample(self.time, positions, velocities, effort, mp, mv, float(model.generator_power(x)),
-                         self.coupling.applied, held)
+                         self.last_period_cc, held)
 
     def step(self) -> None:
         """Integrate one control period at the applied c_c (the excitation prepared by ``sample``)."""
@@ -558,7 +559,8 @@ class SimCore:
             ex, held = self._period_excitation()
         if held:
             self.held_periods += 1
-        self.x = self.stepper.advance(self.time, self.x, self.period, self.coupling.applied, ex)
+        self.last_period_cc = self.coupling.applied
+        self.x = self.stepper.advance(self.time, self.x, self.period, self.last_period_cc, ex)
         self._excitation = None
         self.period_index += 1
         if not np.all(np.isfinite(self.x)):

@@ -1,0 +1,57 @@
+"""Message ↔ core conversions of the topic contract, written once: stamps, and the joint_states layout.
+
+``joint_states`` (sensor_msgs/JointState) carries the five joints of the contract by name, in any order, and
+optionally a pseudo-joint ``coupling`` whose ``effort`` is the c_c [N m s] the coupling applied over the
+period that ends at ``header.stamp`` (the way a ros2_control joint_state_broadcaster maps a custom state
+interface onto a joint's effort). Pairing the report with its measurement in one message makes it exact.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Sequence
+
+NS = 1_000_000_000
+
+
+def stamp_seconds(stamp) -> float:
+    """A builtin_interfaces/Time as seconds [s] (float: 0.24 µs resolution at wall-clock magnitudes)."""
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def stamp_nanoseconds(stamp) -> int:
+    return stamp.sec * NS + stamp.nanosec
+
+
+def time_msg(seconds: float):
+    """Seconds [s] as a builtin_interfaces/Time (rounded to the nanosecond)."""
+    from builtin_interfaces.msg import Time
+
+    ns = int(round(seconds * 1e9))
+    return Time(sec=ns // NS, nanosec=ns % NS)
+
+
+def joint_positions(msg, names: Sequence[str]) -> list[float]:
+    """The positions [rad] of ``names`` in that order (NaN where a name is missing or the message is
+    malformed: the controller rejects and names it)."""
+    if len(msg.name) != len(msg.position):
+        return [math.nan] * len(names)
+    by_name = dict(zip(msg.name, msg.position, strict=True))
+    return [float(by_name.get(n, math.nan)) for n in names]
+
+
+def joint_effort(msg, name: str) -> float | None:
+    """The effort of joint ``name``, or None when the message has no such joint (or no effort for it)."""
+    if not name or len(msg.effort) != len(msg.name):
+        return None
+    for n, value in zip(msg.name, msg.effort, strict=True):
+        if n == name:
+            return float(value)
+    return None
+
+
+def fill_joint_state(msg, stamp, names: Sequence[str], positions, velocities, efforts) -> None:
+    """Set a JointState's stamp and arrays in place (the publishers reuse one message)."""
+    msg.header.stamp = stamp
+    msg.name = list(names)
+    msg.position, msg.velocity, msg.effort = list(positions), list(velocities), list(efforts)

@@ -1,0 +1,218 @@
+"""Every way controller_node can stop leaves the coupling at the safe c_c, delivered: SIGINT, SIGTERM, a launch
+going down (SIGINT, then SIGTERM while it is still closing), a lifecycle shutdown, an exception in a callback,
+and a lifecycle deactivate. Counted from another process (this one): 20 of 20 per kind, each after the law
+had moved the command away from the safe value. Ten controllers at a time, each in its own namespace."""
+
+from __future__ import annotations
+
+import math
+import signal
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+from ros_harness import ros_arguments
+
+from gyropto_ros.control import load_controller_config
+from gyropto_ros.io import contract
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+
+SAFE = load_controller_config().coupling_cc_safe
+MOVED = SAFE - 0.004  # the law has acted: the command is this far below the safe value
+EXITS = 20
+WAVE = 10  # controllers started together
+RATE = 100.0  # [Hz] joint_states per controller
+# the controller run by `python -c`, so that a callback can be made to raise (after the law moved)
+MAIN = """
+import sys
+from gyropto_ros import controller_node
+from gyropto_ros.control import controller
+if sys.argv[1] == "raise":
+    real, moved = controller.Controller.on_measurement, []
+    def on_measurement(self, *args, **kwargs):
+        out = real(self, *args, **kwargs)
+        if out.coupling_cc < self.config.coupling_cc_safe - 0.004:
+            moved.append(1)
+            if len(moved) > 20:
+                raise RuntimeError("a bug in a callback")
+        return out
+    controller.Controller.on_measurement = on_measurement
+sys.exit(controller_node.main(sys.argv[2:]))
+"""
+
+
+class Feeder:
+    """A spinning device on ``joint_states`` of each namespace; keeps each namespace's commands (time, c_c)."""
+
+    def __init__(self, context, namespaces):
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.node import Node
+        from sensor_msgs.msg import JointState
+        from std_msgs.msg import Float64
+
+        self.node = Node("exit_feeder", context=context)
+        self.JointState = JointState
+        self.pubs = {ns: self.node.create_publisher(JointState, f"/{ns}/{contract.JOINT_STATES}",
+                                                    contract.MEASUREMENT_PUBLISH) for ns in namespaces}
+        self.commands = {ns: [] for ns in namespaces}
+        self.lock = threading.Lock()
+        for ns in namespaces:
+            self.node.create_subscription(Float64, f"/{ns}/{contract.CC_COMMAND}",
+                                          lambda m, ns=ns: self._on_command(ns, m.data), contract.COMMAND)
+        self.k = 0
+        self.node.create_timer(1.0 / RATE, self._tick)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.running = True
+        self.thread = threading.Thread(target=self._spin)
+        self.thread.start()
+
+    def _spin(self):
+        while self.running:
+            self.executor.spin_once(timeout_sec=0.02)
+
+    def _on_command(self, ns, value):
+        with self.lock:
+            self.commands[ns].append((time.monotonic(), value))
+
+    def _tick(self):
+        t = self.k / RATE
+        self.k += 1
+        q = 2 * math.pi / 4096
+        msg = self.JointState(name=list(contract.JOINT_NAMES))
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
+        angles = [0.01, 0.02, -70.8 * t / 22.54, -70.8 * t, -69.8 * t]
+        msg.position = [(round(a / q) * q + math.pi) % (2 * math.pi) - math.pi for a in angles]
+        for pub in self.pubs.values():
+            pub.publish(msg)
+
+    def moved(self, ns) -> bool:
+        with self.lock:
+            return any(cc < MOVED for _, cc in self.commands[ns])
+
+    def last_after(self, ns, t):
+        with self.lock:
+            after = [cc for when, cc in self.commands[ns] if when >= t]
+        return after[-1] if after else None
+
+    def close(self):
+        self.running = False
+        self.thread.join()
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def start_controller(ns, log, inject=""):
+    args = ["--ros-args", "-r", f"__ns:=/{ns}", *ros_arguments({})[1:]]
+    return subprocess.Popen([sys.executable, "-c", MAIN, inject or "plain", *args], stdout=open(log, "wb"),
+                            stderr=subprocess.STDOUT, start_new_session=True)
+
+
+def call_shutdown(node, ns):
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+
+    client = node.create_client(ChangeState, f"/{ns}/controller_node/change_state")
+    assert client.wait_for_service(timeout_sec=10.0)
+    request = ChangeState.Request()
+    request.transition.id = Transition.TRANSITION_ACTIVE_SHUTDOWN
+    return client.call_async(request)
+
+
+def wait(predicate, timeout):
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        time.sleep(0.01)
+    return predicate()
+
+
+@pytest.mark.parametrize("kind", ["SIGINT", "SIGTERM", "launch going down", "lifecycle shutdown",
+                                  "exception in a callback"])
+def test_every_exit_delivers_the_safe_cc_20_of_20(kind, ros_context, tmp_path):
+    delivered, problems = 0, []
+    for wave in range(EXITS // WAVE):
+        namespaces = [f"exit_{wave}_{i}" for i in range(WAVE)]
+        feeder = Feeder(ros_context, namespaces)
+        procs = {ns: start_controller(ns, tmp_path / f"{ns}.log", "raise" if kind.startswith("exception") else "")
+                 for ns in namespaces}
+        futures = {}
+        try:
+            moved = wait(lambda f=feeder, n=namespaces: all(f.moved(ns) for ns in n), 60.0)
+            assert moved or kind.startswith("exception"), [(ns, feeder.moved(ns)) for ns in namespaces]
+            t_action = time.monotonic()
+            for ns, proc in procs.items():
+                if kind == "SIGINT":
+                    proc.send_signal(signal.SIGINT)
+                elif kind == "SIGTERM":
+                    proc.send_signal(signal.SIGTERM)
+                elif kind == "launch going down":
+                    proc.send_signal(signal.SIGINT)
+                elif kind == "lifecycle shutdown":
+                    futures[ns] = call_shutdown(feeder.node, ns)
+            if kind == "launch going down":  # an impatient launch: SIGTERM while the nodes are still closing
+                time.sleep(0.02)
+                for proc in procs.values():
+                    proc.send_signal(signal.SIGTERM)
+            if kind == "lifecycle shutdown":
+                assert wait(lambda fs=futures: all(f.done() for f in fs.values()), 20.0)
+                assert all(f.result().success for f in futures.values())
+                time.sleep(0.3)  # the safe command on its way; then the finalized node is stopped
+                for proc in procs.values():
+                    proc.send_signal(signal.SIGINT)
+            for ns, proc in procs.items():
+                code = proc.wait(timeout=20.0)
+                log = (tmp_path / f"{ns}.log").read_text(errors="replace")
+                expected = 1 if kind.startswith("exception") else 0
+                if kind.startswith("exception"):
+                    t_action = 0.0  # the raise happened in the node: its last command counts
+                    if "stopping on RuntimeError: a bug in a callback" not in log:
+                        problems.append((ns, "no one-line report of the exception", log[-500:]))
+                last = feeder.last_after(ns, t_action)
+                if last == SAFE and code == expected and "Traceback" not in log:
+                    delivered += 1
+                else:
+                    problems.append((ns, code, last, log[-800:]))
+        finally:
+            for proc in procs.values():
+                if proc.poll() is None:
+                    proc.kill()
+            feeder.close()
+    assert delivered == EXITS and not problems, (delivered, problems[:3])
+
+
+def test_a_deactivate_delivers_the_safe_cc_20_of_20_and_activate_resumes(ros_context, tmp_path):
+    from lifecycle_msgs.msg import Transition
+    from lifecycle_msgs.srv import ChangeState
+
+    ns = "exit_lifecycle"
+    feeder = Feeder(ros_context, [ns])
+    proc = start_controller(ns, tmp_path / "controller.log")
+    client = feeder.node.create_client(ChangeState, f"/{ns}/controller_node/change_state")
+    delivered = 0
+    try:
+        assert client.wait_for_service(timeout_sec=20.0)
+        for _ in range(EXITS):
+            t_active = time.monotonic()
+            assert wait(lambda t=t_active: any(cc < MOVED for when, cc in feeder.commands[ns] if when > t), 30.0)
+            t_action = time.monotonic()
+            request = ChangeState.Request()
+            request.transition.id = Transition.TRANSITION_DEACTIVATE
+            future = client.call_async(request)
+            assert wait(future.done, 10.0) and future.result().success
+            time.sleep(0.05)
+            delivered += feeder.last_after(ns, t_action) == SAFE
+            request.transition.id = Transition.TRANSITION_ACTIVATE
+            future = client.call_async(request)
+            assert wait(future.done, 10.0) and future.result().success
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=20.0) == 0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        feeder.close()
+    assert delivered == EXITS, delivered
