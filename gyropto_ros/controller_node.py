@@ -276,17 +276,22 @@ class ControllerNode(LifecycleNode):
         msg.effort = [e.spin_axis_speed_variance, e.flywheel_speed_variance, e.slip_variance, out.coupling_cc]
         self.pub_estimate.publish(msg)
 
+    def _lifecycle_state(self) -> str:
+        machine = getattr(self, "_state_machine", None)  # rclpy's LifecycleNode keeps its state there
+        return machine.current_state[1] if machine is not None else "inactive"
+
     def publish_diagnostics(self, note: str, force_level=None) -> None:
         """The controller's status (level, message naming the command sent, values: all decided in the core),
         with ``note`` (an event) in front; a change of mode is logged once, each way."""
         c = self.controller
-        if c is None or not self.active:
-            state = self._state_machine.current_state[1] if hasattr(self, "_state_machine") else "inactive"
-            level, message, values = DiagnosticStatus.WARN, f"{state}: not commanding", {"state": state}
+        if c is None:
+            level, message, values = DiagnosticStatus.WARN, "unconfigured: not commanding", {}
         else:
             level, message, values = c.diagnostics()
             level = bytes([level])
-            if c.mode != self.last_mode:
+            if not self.active:
+                level, message = DiagnosticStatus.WARN, f"{self._lifecycle_state()}: not commanding"
+            elif c.mode != self.last_mode:
                 log = {0: "info", 1: "warning", 2: "error", 3: "warning"}[values["level"]]
                 log_at(self.get_logger(), log, f"{note + ': ' if note else ''}{message}")
                 self.last_mode = c.mode
