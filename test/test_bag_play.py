@@ -57,6 +57,22 @@ class Receiver:
         self.values.append(msg.data if hasattr(msg, "data") else msg.position[0])
 
 
+def pace(times, period):
+    """Seconds of arrival per nominal second, and the timing error of each message about that pace.
+
+    The pace is the Theil-Sen slope (median of pairwise slopes) of arrival against the nominal
+    schedule: a stall of the machine delays a run of messages, which then arrive bunched as the player
+    catches up with its schedule; the median ignores them where a least-squares fit or the first and
+    last arrivals would not.
+    """
+    arrival = np.asarray(times) - times[0]
+    nominal = np.arange(len(arrival)) * period
+    i, j = np.triu_indices(len(arrival), k=1)
+    slope = float(np.median((arrival[j] - arrival[i]) / (nominal[j] - nominal[i])))
+    lag = arrival - slope * nominal
+    return slope, np.abs(lag - np.median(lag))  # the constant delivery latency is not the player's timing
+
+
 def play(bag_context, tmp_path, bag, *params, topic="/gyropto/generator/power", msg_class=None, expect=N):
     from rclpy.node import Node
     from std_msgs.msg import Float64
@@ -83,22 +99,22 @@ def test_replay_delivers_every_message_in_order_with_original_timing(bag_context
     rx, code, log = play(bag_context, tmp_path, bag)
     assert code == 0, log
     assert rx.values == [float(k) for k in range(N)], log
-    arrival = np.array(rx.times) - rx.times[0]
-    nominal = np.arange(N) / RATE_HZ
-    lag = arrival - nominal
-    jitter = np.abs(lag - np.median(lag))  # the constant latency of delivery is not the player's timing
-    # a shared 2-core machine (load ~5 while measured): median within 3 ms, 95 % within 20 ms, span within 2 %
+    slope, jitter = pace(rx.times, 1.0 / RATE_HZ)
+    # a shared 2-core machine that stalls for up to ~100 ms (20 of the 400 messages late): pace within
+    # 1 %, median timing error within 3 ms, 80 % of the messages within 20 ms
+    assert slope == pytest.approx(1.0, abs=0.01), f"pace {slope:.4f}"
     assert np.median(jitter) < 0.003, f"median timing error {np.median(jitter):.4f} s"
-    assert np.percentile(jitter, 95) < 0.02, f"95th percentile timing error {np.percentile(jitter, 95):.4f} s"
-    assert arrival[-1] == pytest.approx(nominal[-1], rel=0.02)
+    assert np.percentile(jitter, 80) < 0.02, f"80th percentile timing error {np.percentile(jitter, 80):.4f} s"
 
 
 def test_rate_scales_the_timing(bag_context, tmp_path, bag):
     rx, code, log = play(bag_context, tmp_path, bag, "rate:=4.0")
     assert code == 0, log
     assert len(rx.values) == N
-    span = rx.times[-1] - rx.times[0]
-    assert span == pytest.approx((N - 1) / RATE_HZ / 4.0, rel=0.05), f"span {span:.3f} s"
+    slope, jitter = pace(rx.times, 1.0 / RATE_HZ)
+    # four times as fast; a ~100 ms stall is a fifth of this 0.5 s playback, which the median ignores
+    assert slope == pytest.approx(0.25, rel=0.02), f"pace {slope:.4f}"
+    assert np.median(jitter) < 0.003, f"median timing error {np.median(jitter):.4f} s"
 
 
 def test_as_fast_as_possible_with_selection_remap_and_start_offset(bag_context, tmp_path, bag):

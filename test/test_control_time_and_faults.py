@@ -121,6 +121,23 @@ def test_a_stuck_spin_axis_encoder_is_a_fault_within_three_samples_and_safe_unti
     assert outs[-1].diagnostics["mode"] == "tracking" and not outs[-1].diagnostics["fault"]
 
 
+@pytest.mark.parametrize("toggle", [False, True], ids=["frozen count", "count toggling by one"])
+def test_a_stuck_encoder_stays_a_fault_while_the_coupling_has_not_followed_the_safe_command(toggle):
+    """A coupling at its weakest (the driver lags the safe command, or ignores it) leaves the flywheel nearly free
+    of the spin axis: its model cannot contradict a stopped spin axis, and only the encoder's own standstill
+    tells the fault goes on."""
+    ctrl, rest = tracking_controller()
+    q = 2 * math.pi / CONFIG.counts_per_rev
+    stuck_at = rest[0][2][3]
+    stuck = list(with_spin_axis(rest[:1250], lambda k, a: stuck_at + (q * (k % 2) if toggle else 0.0)))  # 2.5 s
+    outs = run_stream(ctrl, stuck, applied=CONFIG.coupling_cc_min)
+    fault = next(k for k, o in enumerate(outs) if o.diagnostics["fault"])
+    assert fault <= 3
+    assert all(o.coupling_cc == SAFE for o in outs[fault:]), next(k for k, o in enumerate(outs[fault:])
+                                                                 if o.coupling_cc != SAFE)
+    assert "spin_axis turned" in outs[-1].diagnostics["fault_recovery"], outs[-1].diagnostics["fault_recovery"]
+
+
 def test_a_single_glitch_is_left_out_without_a_fault():
     ctrl, rest = tracking_controller()
     held = ctrl.command
