@@ -40,6 +40,7 @@
     fault_window: 50                 # [samples]
     fault_recovery_samples: 100      # consecutive consistent samples that end a fault
     recovery_sigma: 6.0              # [σ] consistent = no outlier and a flywheel innovation below this
+    fault_recovery_counts: 16        # [counts] ... and each faulty encoder turned by more than this meanwhile
     adaptation_window: 20            # [samples] time constant of the spin-axis process-noise adaptation
     # --- estimator: encoders ---
     counts_per_rev: 4096.0           # PLACEHOLDER encoder resolution (spin axis, flywheel)

@@ -135,3 +135,12 @@ def choice(data: Mapping[str, Any], key: str, options: tuple[str, ...], source: 
     if value not in options:
         raise ConfigError(f"{key} = {value!r}{_where(source)}: must be one of {', '.join(options)}")
     return value
+
+
+def ros_parameters(path: str | os.PathLike, node: str) -> dict[str, Any]:
+    """The ``/**/<node>: ros__parameters`` mapping of a ROS parameter file (``config/`` or a path): a node's
+    defaults, as ``ros2 run`` without a params file gets them."""
+    p = config_path(path)
+    data = load_yaml(p)
+    params = section(section(data, f"/**/{node}", str(p)), "ros__parameters", str(p))
+    return dict(params)

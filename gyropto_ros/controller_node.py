@@ -33,51 +33,40 @@ from std_msgs.msg import Float64, Float64MultiArray
 
 from gyropto_ros.config import ConfigError
 from gyropto_ros.control import Controller, ControllerConfig
-from gyropto_ros.control.config import COMMAND_OUTPUTS, NODE_PARAMETERS, STAMP_SOURCES, node_parameters
+from gyropto_ros.control.config import node_parameters
+from gyropto_ros import parameters
 from gyropto_ros.io import contract
 from gyropto_ros.io.convert import joint_effort, joint_positions, stamp_seconds
 from gyropto_ros.io.node_support import (
     declare,
     destroy_lifecycle_state_machine,
     log_at,
-    diagnostic_array,
+    publish_status,
     run_node,
-    status,
 )
 
 
-# names of the estimate message (controller/estimate): velocity = estimate [rad/s], effort = variance [rad²/s²];
-# the coupling entry's effort is the c_c commanded in answer to this measurement [N m s]
-ESTIMATE_NAMES = (contract.SPIN_AXIS, contract.FLYWHEEL, "slip", contract.COUPLING)
 DIAGNOSTICS_PERIOD = 1.0  # [s]
 WATCHDOG_SLACK = 1e-4  # [s] a watchdog firing this close to its deadline judges it (timer granularity)
 
 
 def _validate_node_parameters(values: dict, where: str) -> None:
+    """What the schema (ranges, choices, lengths) cannot say: the joint names are distinct, the coupling entry is
+    none of them."""
     names = values["joint_names"]
-    if not (isinstance(names, (list, tuple)) and len(names) == len(contract.JOINT_NAMES)
-            and all(isinstance(n, str) and n for n in names) and len(set(names)) == len(names)):
-        raise ConfigError(f"joint_names = {list(names) if isinstance(names, (list, tuple)) else names!r}{where}: "
-                          f"must be {len(contract.JOINT_NAMES)} distinct names for "
-                          f"{', '.join(contract.JOINT_NAMES)} (in that order)")
-    for key, allowed in (("command_output", COMMAND_OUTPUTS), ("stamp_source", STAMP_SOURCES)):
-        if values[key] not in allowed:
-            raise ConfigError(f"{key} = {values[key]!r}{where}: must be one of {', '.join(allowed)}")
-    if values["cc_applied_joint"] in values["joint_names"]:
+    if not (all(isinstance(n, str) and n for n in names) and len(set(names)) == len(names)):
+        raise ConfigError(f"joint_names = {list(names)}{where}: must be {len(contract.JOINT_NAMES)} distinct names "
+                          f"for {', '.join(contract.JOINT_NAMES)} (in that order)")
+    if values["cc_applied_joint"] in names:
         raise ConfigError(f"cc_applied_joint = {values['cc_applied_joint']!r}{where}: must not be one of "
                           "joint_names")
-    for key in ("safe_ack_timeout",):
-        value = values[key]
-        if not (isinstance(value, float) and math.isfinite(value) and value > 0):
-            raise ConfigError(f"{key} = {value!r}{where}: must be > 0 s")
 
 
 class ControllerNode(LifecycleNode):
     def __init__(self):
         super().__init__("controller_node", namespace=contract.NAMESPACE)
         # -- parameters: defaults from config/controller.yaml, overridden by --params-file / -p
-        defaults = {**NODE_PARAMETERS, **node_parameters()}
-        self.params = declare(self, defaults)
+        self.params = declare(self, node_parameters(), parameters.CONTROLLER)
         self.where = f" (parameter of {self.get_fully_qualified_name()})"
         _validate_node_parameters(self.params, self.where)
         self.config = ControllerConfig.from_mapping(self.params, f"parameters of {self.get_fully_qualified_name()}")
@@ -91,7 +80,8 @@ class ControllerNode(LifecycleNode):
         self.subs = []
         self.timer = None
         # diagnostics are not a lifecycle publisher: an unconfigured or inactive controller says so too
-        self.pub_diagnostics = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
+        self.pub_diagnostics = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS,
+                                                     contract.publisher_qos(contract.DIAGNOSTICS))
         # on the steady clock: they keep coming (with the final counters) when sim time stops
         self.diagnostics_timer = self.create_timer(DIAGNOSTICS_PERIOD, self.on_diagnostics_timer, clock=self.steady)
         self.add_on_set_parameters_callback(self.on_set_parameters)
@@ -108,11 +98,12 @@ class ControllerNode(LifecycleNode):
         else:
             self.command_type = Float64MultiArray
         topic = self.params["command_topic"] or contract.CC_COMMAND
-        self.pub_command = self.create_lifecycle_publisher(self.command_type, topic, contract.COMMAND)
+        self.pub_command = self.create_lifecycle_publisher(self.command_type, topic,
+                                                           contract.publisher_qos(contract.CC_COMMAND))
         self.pub_estimate = self.create_lifecycle_publisher(JointState, contract.CONTROLLER_ESTIMATE,
-                                                            contract.MEASUREMENT_PUBLISH)
+                                                            contract.publisher_qos(contract.CONTROLLER_ESTIMATE))
         self.subs = [self.create_subscription(JointState, contract.JOINT_STATES, self.on_joint_states,
-                                              contract.MEASUREMENT_SUBSCRIBE)]
+                                              contract.subscriber_qos(contract.JOINT_STATES))]
         # the watchdog: a timer on the node's clock (wall on a rig, sim time under use_sim_time) that, each time it
         # fires, re-arms itself for the moment the measurements would go stale (on_timer)
         self.timer = self.create_timer(self.config.watchdog_timeout, self.on_timer, autostart=False)
@@ -194,13 +185,8 @@ class ControllerNode(LifecycleNode):
 
     # -- parameters at run time ----------------------------------------------------------------------
     def on_set_parameters(self, params) -> SetParametersResult:
-        changes = {}
-        for p in params:
-            if p.name in NODE_PARAMETERS:
-                return SetParametersResult(successful=False, reason=(
-                    f"{p.name} is fixed after start-up (restart the node to change it)"))
-            if p.name in ControllerConfig.keys():
-                changes[p.name] = p.value
+        # read-only ones (the node shell's) and values out of range are refused by rclpy from the descriptors
+        changes = {p.name: p.value for p in params if p.name in ControllerConfig.keys()}
         if not changes:
             return SetParametersResult(successful=True)
         try:
@@ -270,7 +256,7 @@ class ControllerNode(LifecycleNode):
         e = out.estimate
         msg = JointState()
         msg.header.stamp = stamp
-        msg.name = list(ESTIMATE_NAMES)
+        msg.name = list(contract.ESTIMATE_NAMES)
         msg.position = [math.nan] * 4
         msg.velocity = [e.spin_axis_speed, e.flywheel_speed, e.slip, math.nan]
         msg.effort = [e.spin_axis_speed_variance, e.flywheel_speed_variance, e.slip_variance, out.coupling_cc]
@@ -289,6 +275,8 @@ class ControllerNode(LifecycleNode):
         else:
             level, message, values = c.diagnostics()
             level = bytes([level])
+            if note and note in message:
+                note = ""  # the event is the mode's reason: the message says it once
             if not self.active:
                 level, message = DiagnosticStatus.WARN, f"{self._lifecycle_state()}: not commanding"
             elif c.mode != self.last_mode:
@@ -299,8 +287,7 @@ class ControllerNode(LifecycleNode):
             message = f"{note}; {message}"
         if force_level is not None:
             level = force_level
-        s = status(self.get_fully_qualified_name(), level, message, values)
-        self.pub_diagnostics.publish(diagnostic_array(self.get_clock().now().to_msg(), [s]))
+        publish_status(self, self.pub_diagnostics, level, message, values)
 
 
 def main(args=None):

@@ -24,8 +24,9 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from gyropto_ros.io import contract
+from gyropto_ros.parameters import SIM
 from gyropto_ros.io.convert import stamp_seconds, time_msg
-from gyropto_ros.io.node_support import declare, diagnostic_array, run_node, status
+from gyropto_ros.io.node_support import declare, log_at, publish_status, run_node
 from gyropto_ros.io.wait import subscription_pump
 from gyropto_ros.model.sim_core import NODE_KEY, SimConfig, build_core, parameter_defaults
 
@@ -38,35 +39,38 @@ LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
 
 class SimNode(Node):
     def __init__(self):
-        # no parameter services: six fewer waitables for every spin_once of the loop (parameters are read once)
-        super().__init__("sim_node", namespace=contract.NAMESPACE, start_parameter_services=False)
-        # parameters → the pure core
-        device_file = declare(self, {"device_file": parameter_defaults()["device_file"]})["device_file"]
-        values = declare(self, {k: v for k, v in parameter_defaults(device_file).items() if k != "device_file"})
+        super().__init__("sim_node", namespace=contract.NAMESPACE)
+        # parameters → the pure core (read once: all read-only; the loop answers the parameter services)
+        device_file = declare(self, {"device_file": parameter_defaults()["device_file"]}, SIM)["device_file"]
+        values = declare(self, {k: v for k, v in parameter_defaults(device_file).items() if k != "device_file"},
+                         SIM)
         self.config = SimConfig.from_parameters(dict(values, device_file=device_file),
                                                 source=f"sim_node parameters ({NODE_KEY} of config/sim.yaml)")
         self.core = build_core(self.config)
 
         # publishers
-        self._pub_joint_states = self.create_publisher(JointState, contract.JOINT_STATES, contract.MEASUREMENT_PUBLISH)
-        self._pub_truth = self.create_publisher(JointState, contract.SIM_TRUTH, contract.MEASUREMENT_PUBLISH)
-        self._pub_power = self.create_publisher(Float64, contract.GENERATOR_POWER, contract.MEASUREMENT_PUBLISH)
-        self._pub_clock = self.create_publisher(Clock, contract.CLOCK, contract.CLOCK_QOS)
-        self._pub_diagnostics = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS,
-                                                      contract.DIAGNOSTICS_QOS)
+        pub = contract.publisher_qos
+        self._pub_joint_states = self.create_publisher(JointState, contract.JOINT_STATES, pub(contract.JOINT_STATES))
+        self._pub_truth = self.create_publisher(JointState, contract.SIM_TRUTH, pub(contract.SIM_TRUTH))
+        self._pub_power = self.create_publisher(Float64, contract.GENERATOR_POWER, pub(contract.GENERATOR_POWER))
+        self._pub_clock = self.create_publisher(Clock, contract.CLOCK, pub(contract.CLOCK))
+        self._pub_diagnostics = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, pub(contract.DIAGNOSTICS))
         # subscriptions: callbacks only hand the value to the core
         self._subscriptions = [
-            self.create_subscription(PointStamped, contract.WAVE_ELEVATION, self._on_wave, contract.WAVE_STREAM),
-            self.create_subscription(Float64, contract.CC_COMMAND, self._on_command, contract.COMMAND),
+            self.create_subscription(PointStamped, contract.WAVE_ELEVATION, self._on_wave,
+                                     contract.subscriber_qos(contract.WAVE_ELEVATION)),
+            self.create_subscription(Float64, contract.CC_COMMAND, self._on_command,
+                                     contract.subscriber_qos(contract.CC_COMMAND)),
         ]
         self._next_diagnostics = time.monotonic()  # published from the loop (no timer to wait on)
+        self._last_level = 0
         self._pump = None  # the loop's spin_once (io/wait.py), made by ``run`` with the stop request
         self._measured_msg = JointState(name=[*contract.JOINT_NAMES, contract.COUPLING])
         self._truth_msg = JointState(name=[*contract.JOINT_NAMES, contract.COUPLING])
         self.get_logger().info(
             f"{self.config.mode}, {self.config.control_rate:g} Hz, {self.config.dof}-DOF, "
             f"c_c in [{self.config.coupling_cc_min:g}, {self.config.coupling_cc_max:g}] N m s, "
-            f"device {self.core.model.device.source}; waiting for {contract.absolute(contract.WAVE_ELEVATION)}")
+            f"device {self.core.model.device.source}; waiting for {self.resolve_topic_name(contract.WAVE_ELEVATION)}")
 
     # ---- callbacks -------------------------------------------------------------------------------------
     def _on_wave(self, msg: PointStamped) -> None:
@@ -77,8 +81,10 @@ class SimNode(Node):
 
     def publish_diagnostics(self) -> None:
         level, message, values = self.core.diagnostics()
-        s = status(self.get_fully_qualified_name(), LEVELS[level], message, values)
-        self._pub_diagnostics.publish(diagnostic_array(self.get_clock().now().to_msg(), [s]))
+        if level != self._last_level:  # a change of level is logged once, each way
+            log_at(self.get_logger(), ("info", "warning", "error")[level], f"status: {message}")
+            self._last_level = level
+        publish_status(self, self._pub_diagnostics, LEVELS[level], message, values)
 
     # ---- publishing --------------------------------------------------------------------------------------
     def publish_clock(self) -> None:

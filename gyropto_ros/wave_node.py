@@ -2,7 +2,8 @@
 
 Parameters (docs/interfaces.md, "wave_node"; defaults in config/wave.yaml) → the pure source
 (``waves.load_sea_state`` or ``waves.MeasuredRecord``) and ``waves.SampleStream`` → on each /clock
-(use_sim_time) or timer tick (wall clock) the stream says which samples to publish → publishers:
+(``clock: sim``, in the simulator's lockstep and real time alike) or timer tick (``clock: wall``) the stream
+says which samples to publish → publishers:
 ``geometry_msgs/PointStamped`` (``point.z`` = η [m], positive up, at the float reference point;
 ``header.stamp`` = the time the sample applies), the latched JSON description, /diagnostics.
 """
@@ -15,62 +16,29 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy
 from rclpy.time import Time
 from rosgraph_msgs.msg import Clock as ClockMsg
 from std_msgs.msg import String
 
-from gyropto_ros.config import ConfigError, config_path
+from gyropto_ros.config import ConfigError, config_path, ros_parameters
 from gyropto_ros.io import contract
-from gyropto_ros.io.node_support import declare, diagnostic_array, run_node, status
-from gyropto_ros.waves import DEFAULT_PRESET, MeasuredRecord, load_sea_state
-from gyropto_ros.waves.record import METHODS
+from gyropto_ros.io.node_support import declare, publish_status, run_node
+from gyropto_ros.parameters import WAVE
+from gyropto_ros.waves import MeasuredRecord, load_sea_state
 from gyropto_ros.waves.stream import NS, SampleStream
 
-DEFAULTS = {
-    "preset": DEFAULT_PRESET,  # a name of config/sea_states.yaml
-    "seed": -1,  # overrides a spectral preset's seed; -1 = the preset's own
-    "sample_rate": 50.0,  # Hz
-    "preview_horizon": 8.0,  # s: samples lead the clock by this much
-    "history": 0.0,  # s of past sent at a (re)start
-    "start_time": 0.0,  # s: sea time of the first sample
-    "record_csv": "",  # a measured (t, η) CSV instead of a preset
-    "record_method": "cubic",  # cubic | linear
-    "frame_id": "float_reference",
-    "wait_for_subscribers": 1,  # the stream starts once this many wave/elevation subscriptions matched
-    "wait_for_node": "",  # ... and one of them belongs to the node of this name ("" = any)
-    "wall_clock_period": 0.02,  # s: publishing tick without use_sim_time
-    "diagnostics_period": 1.0,  # s of wall time
-}
-MAX_SAMPLE_RATE = 10_000.0
-
-
-def _check(values: dict) -> None:
-    """Refuse parameters out of range (ConfigError names the parameter and the range)."""
-    where = "wave_node parameters"
-    rate = values["sample_rate"]
-    if not 0.0 < rate <= MAX_SAMPLE_RATE:
-        raise ConfigError(f"sample_rate = {rate} in {where}: must be > 0 and <= {MAX_SAMPLE_RATE:g} Hz")
-    for key in ("preview_horizon", "history", "start_time"):
-        if not values[key] >= 0.0:
-            raise ConfigError(f"{key} = {values[key]} in {where}: must be >= 0 s")
-    for key in ("wall_clock_period", "diagnostics_period"):
-        if not values[key] > 0.0:
-            raise ConfigError(f"{key} = {values[key]} in {where}: must be > 0 s")
+def _check(values: dict, where: str) -> None:
+    """What the schema (parameters.WAVE) cannot say: the preview burst fits the wave stream's queue."""
     depth = contract.WAVE_STREAM.depth
+    rate = values["sample_rate"]
     burst = (values["preview_horizon"] + values["history"]) * rate
     if burst > depth:
         raise ConfigError(
             f"preview_horizon = {values['preview_horizon']} s (with history = {values['history']} s) at "
             f"sample_rate = {rate} Hz in {where}: {burst:.0f} samples in flight exceed the wave stream's "
             f"queue depth {depth}: must be (preview_horizon + history) * sample_rate <= {depth}")
-    if values["wait_for_subscribers"] < 0:
-        raise ConfigError(f"wait_for_subscribers = {values['wait_for_subscribers']} in {where}: must be >= 0")
-    if values["seed"] < -1:
-        raise ConfigError(f"seed = {values['seed']} in {where}: must be >= 0 (or -1: the preset's seed)")
-    if values["record_method"] not in METHODS:
-        raise ConfigError(f"record_method = {values['record_method']!r} in {where}: must be one of "
-                          f"{', '.join(METHODS)}")
 
 
 def build_source(values: dict):
@@ -90,11 +58,14 @@ def build_source(values: dict):
 class WaveNode(Node):
     def __init__(self):
         super().__init__("wave_node", namespace=contract.NAMESPACE)
-        # parameters → the pure objects
-        self.values = declare(self, DEFAULTS)
-        _check(self.values)
+        # parameters (defaults: config/wave.yaml) → the pure objects
+        self.values = declare(self, ros_parameters("wave.yaml", "wave_node"), WAVE)
+        _check(self.values, f"parameters of {self.get_fully_qualified_name()}")
         self.source = build_source(self.values)
-        self.sim_time = bool(self.get_parameter("use_sim_time").value)
+        # one parameter decides the clock: "sim" follows the simulator's /clock, in lockstep and in real time
+        self.sim_time = self.values["clock"] == "sim"
+        if self.get_parameter("use_sim_time").value != self.sim_time:
+            self.set_parameters([Parameter("use_sim_time", Parameter.Type.BOOL, self.sim_time)])
         origin_ns = 0
         if not self.sim_time:  # sea time 0 = start-up, on a whole second of the wall clock
             origin_ns = (self.get_clock().now().nanoseconds // NS) * NS
@@ -105,9 +76,10 @@ class WaveNode(Node):
         self.level = DiagnosticStatus.OK
 
         # publishers
-        self.elevation_pub = self.create_publisher(PointStamped, contract.WAVE_ELEVATION, contract.WAVE_STREAM)
-        self.description_pub = self.create_publisher(String, contract.WAVE_DESCRIPTION, contract.LATCHED)
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
+        pub = contract.publisher_qos
+        self.elevation_pub = self.create_publisher(PointStamped, contract.WAVE_ELEVATION, pub(contract.WAVE_ELEVATION))
+        self.description_pub = self.create_publisher(String, contract.WAVE_DESCRIPTION, pub(contract.WAVE_DESCRIPTION))
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, pub(contract.DIAGNOSTICS))
         self.description_pub.publish(String(data=json.dumps(self.describe())))
 
         # The stream starts (up to start + preview_horizon, before any /clock) once its consumer listens:
@@ -137,7 +109,7 @@ class WaveNode(Node):
         for sub in list(self.subscriptions):
             if sub.topic_name == contract.CLOCK:
                 self.destroy_subscription(sub)
-        self.create_subscription(ClockMsg, contract.CLOCK, self.on_clock, contract.CLOCK_QOS)
+        self.create_subscription(ClockMsg, contract.CLOCK, self.on_clock, contract.subscriber_qos(contract.CLOCK))
 
     def describe(self) -> dict:
         return {**self.source.describe(), "sample_rate": self.values["sample_rate"],
@@ -155,7 +127,7 @@ class WaveNode(Node):
         name = self.values["wait_for_node"]
         if not name:
             return True
-        readers = self.get_subscriptions_info_by_topic(contract.absolute(contract.WAVE_ELEVATION))
+        readers = self.get_subscriptions_info_by_topic(self.elevation_pub.topic_name)
         compatible = [r for r in readers if r.qos_profile.durability != DurabilityPolicy.TRANSIENT_LOCAL]
         return any(r.node_name == name for r in readers) and matched >= len(compatible)
 
@@ -217,11 +189,9 @@ class WaveNode(Node):
         }
         message = self.last_event if self.started else (
             f"waiting for {self.values['wait_for_subscribers']} subscriber(s) of "
-            f"{contract.absolute(contract.WAVE_ELEVATION)}"
+            f"{self.elevation_pub.topic_name}"
             + (f" including {self.values['wait_for_node']}" if self.values["wait_for_node"] else ""))
-        stamp = Time(nanoseconds=now or 0).to_msg()
-        self.diagnostics_pub.publish(diagnostic_array(stamp, [
-            status(self.get_fully_qualified_name(), self.level, message, values)]))
+        publish_status(self, self.diagnostics_pub, self.level, message, values)
 
 
 def main(args=None):

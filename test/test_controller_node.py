@@ -31,15 +31,20 @@ class Rig:
         self.names = list(joint_names)
         self.pub = self.node.create_publisher(JointState, contract.JOINT_STATES, contract.MEASUREMENT_PUBLISH)
         self.commands, self.estimates, self.diagnostics = [], [], []
+        self.received, self.published = [], []  # monotonic times of each command's arrival, measurement's sending
         kind = Float64MultiArray if multi else Float64
         self.node.create_subscription(kind, command_topic or contract.CC_COMMAND,
-                                      lambda m: self.commands.append(m.data[0] if multi else m.data), 100)
+                                      lambda m: self._on_command(m.data[0] if multi else m.data), 100)
         self.node.create_subscription(JointState, contract.CONTROLLER_ESTIMATE, self.estimates.append, 100)
         self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self.on_diag, 100)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.command_topic = contract.absolute(command_topic or contract.CC_COMMAND)
         self.k = 0
+
+    def _on_command(self, value):
+        self.commands.append(value)
+        self.received.append(time.monotonic())
 
     def on_diag(self, msg):
         for s in msg.status:
@@ -73,6 +78,7 @@ class Rig:
         """Publish n measurements, each after the command for the previous one arrived."""
         for _ in range(n):
             expected = len(self.commands) + 1
+            self.published.append(time.monotonic())
             self.pub.publish(self.measurement(positions))
             assert self.spin(2.0, lambda e=expected: len(self.commands) >= e), (
                 f"no command for measurement {self.k} (got {len(self.commands)})")
@@ -135,8 +141,10 @@ def test_answers_each_measurement_exactly_once_with_command_and_estimate(control
     # the law went from the safe value to the configured nominal under the rate limit
     assert rig.commands[0] == pytest.approx(SAFE, abs=0.003)
     assert rig.commands[-1] == pytest.approx(0.1, abs=0.003)
-    steps = [abs(b - a) for a, b in zip(rig.commands, rig.commands[1:], strict=False)]
-    assert max(steps) <= 1.0 * DT + 1e-9
+    # the rate limit (1.0 N m s/s here) counts the controller's wall time between its commands: seen from here, at
+    # most from the previous measurement's sending to this command's arrival
+    for k in range(1, 300):
+        assert abs(rig.commands[k] - rig.commands[k - 1]) <= 1.0 * (rig.received[k] - rig.published[k - 1]) + 1e-9
 
 
 def test_nan_measurement_is_answered_rejected_and_counted(controller):
@@ -187,10 +195,30 @@ def test_runtime_parameters_are_validated_and_bad_ones_rejected_with_a_reason(co
                                                                     double_value=value))]
         return call(rig, SetParameters, "/gyropto/controller_node/set_parameters", req).results[0]
 
-    bad = setp("coupling_cc_max", -1.0)
-    assert not bad.successful and "coupling_cc_max = -1.0" in bad.reason and "coupling_cc_min" in bad.reason
+    out_of_range = setp("coupling_cc_max", -1.0)  # outside its descriptor's range: refused by rclpy
+    assert not out_of_range.successful and "coupling_cc_max" in out_of_range.reason
+    assert "out of range" in out_of_range.reason and "Min: 0.0" in out_of_range.reason
+    crossing = setp("coupling_cc_max", 0.004)  # within its range, but below coupling_cc_min: refused by the node
+    assert not crossing.successful and "coupling_cc_max = 0.004" in crossing.reason
+    assert "must be > coupling_cc_min (0.005)" in crossing.reason
+    fixed = setp("safe_ack_timeout", 1.0)  # a node-shell parameter: read-only once the node runs
+    assert not fixed.successful and "read-only" in fixed.reason
     good = setp("law_deficit_gain", 2.0)
     assert good.successful, good.reason
+
+
+def test_parameters_describe_themselves(controller):
+    """What `ros2 param describe` shows: the description with its unit, the range, read-only or not."""
+    from rcl_interfaces.srv import DescribeParameters
+
+    _, rig, _ = controller
+    req = DescribeParameters.Request(names=["coupling_cc_rate_max", "fault_outliers", "stamp_source"])
+    rate, outliers, stamps = call(rig, DescribeParameters, "/gyropto/controller_node/describe_parameters",
+                                  req).descriptors
+    assert "slew limit" in rate.description and "[N m s/s]" in rate.description and not rate.read_only
+    assert rate.floating_point_range[0].from_value == 0.0 and rate.floating_point_range[0].to_value == float("inf")
+    assert outliers.integer_range[0].from_value == 1 and not outliers.read_only
+    assert stamps.read_only and stamps.additional_constraints == "one of: header, arrival"
 
 
 def test_deactivate_publishes_the_safe_cc_and_stops_answering(controller):
@@ -220,7 +248,7 @@ def test_bad_parameter_refuses_to_start_with_exit_2_naming_it(tmp_path):
             proc.kill()
     log = (tmp_path / "controller_node.log").read_text()
     assert code == 2, log
-    assert "coupling_cc_max = -1.0" in log and "must be > coupling_cc_min" in log
+    assert "coupling_cc_max = -1.0 in parameters of /gyropto/controller_node: must be > 0" in log
 
 
 def test_rig_options_renamed_joints_and_float64_multi_array_commands(context, tmp_path):

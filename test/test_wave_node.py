@@ -81,6 +81,9 @@ class Probe:
         self.node.destroy_node()
 
 
+# config/wave.yaml waits for a subscriber named sim_node; these tests' probe is any subscriber
+ANY_SUBSCRIBER = ("-p", "wait_for_node:=''")
+
 def expected_count(clock_s):
     """Samples with stamp ≤ clock + horizon on the 50 Hz grid from 0."""
     return math.floor(round((clock_s + HORIZON) * RATE, 9)) + 1
@@ -93,7 +96,7 @@ def _log(tmp_path, name="wave_node"):
 
 def test_sim_time_stream_is_the_pure_sea_at_the_stamps_and_leads_clock_by_the_horizon(ros_context, tmp_path):
     probe = Probe(ros_context)
-    proc = start("wave_node", "--ros-args", "-p", "use_sim_time:=true", "-p", "preset:=jonswap_default",
+    proc = start("wave_node", "--ros-args", *ANY_SUBSCRIBER, "-p", "preset:=jonswap_default",
                  "-p", f"sample_rate:={RATE}", "-p", f"preview_horizon:={HORIZON}", log_dir=tmp_path)
     try:
         # before any /clock: the stream up to start (0) + horizon
@@ -151,7 +154,7 @@ def test_stream_waits_for_the_named_consumer_not_for_the_first_subscriber(ros_co
     from rclpy.node import Node
 
     probe = Probe(ros_context)  # node "wave_probe": a recorder that comes first
-    proc = start("wave_node", "--ros-args", "-p", "use_sim_time:=true", "-p", "wait_for_node:=late_sim",
+    proc = start("wave_node", "--ros-args", "-p", "wait_for_node:=late_sim",
                  "-p", f"preview_horizon:={HORIZON}", log_dir=tmp_path)
     late = None
     try:
@@ -182,7 +185,7 @@ def test_measured_record_is_streamed_at_its_interpolated_values(ros_context, tmp
     csv.write_text("t,eta\n" + "\n".join(f"{a!r},{b!r}" for a, b in zip(t.tolist(), eta.tolist(), strict=True)))
     record = MeasuredRecord.from_csv(csv, RATE)
     probe = Probe(ros_context)
-    proc = start("wave_node", "--ros-args", "-p", "use_sim_time:=true", "-p", f"record_csv:={csv}",
+    proc = start("wave_node", "--ros-args", *ANY_SUBSCRIBER, "-p", f"record_csv:={csv}",
                  "-p", f"preview_horizon:={HORIZON}", log_dir=tmp_path)
     try:
         assert probe.spin_until(lambda: len(probe.samples) >= 100, proc=proc), _log(tmp_path)
@@ -225,7 +228,8 @@ def test_bad_parameters_stop_the_node_with_exit_code_2_naming_the_parameter(para
 
 def test_wall_clock_stream_leads_the_wall_clock_by_the_horizon(ros_context, tmp_path):
     probe = Probe(ros_context)
-    proc = start("wave_node", "--ros-args", "-p", "preset:=two_harmonic", "-p", "preview_horizon:=1.0",
+    proc = start("wave_node", "--ros-args", *ANY_SUBSCRIBER, "-p", "clock:=wall", "-p", "preset:=two_harmonic",
+                 "-p", "preview_horizon:=1.0",
                  log_dir=tmp_path)
     try:
         assert probe.spin_until(lambda: len(probe.samples) >= 50 and probe.descriptions, proc=proc), _log(tmp_path)

@@ -1,13 +1,10 @@
 """``ControllerConfig``: the controller's parameters, loaded from ``config/controller.yaml``.
 
 The file is a ROS parameter file (``/**/controller_node: ros__parameters: {...}``) so that the node and the
-pure core read the same values: one source of truth. Keys are flat (ROS parameter names). The keys of the
-node shell only (joint names, command output, autostart) are listed in ``NODE_PARAMETERS``; everything else
-belongs to ``ControllerConfig`` and is validated here, with errors that name the file, the key, the value
-and the allowed range.
-
-Units: c_c [N m s], rates [N m s / s], times [s], angles [rad], speeds [rad/s], inertias [kg m²],
-noise densities as stated per key.
+pure core read the same values: one source of truth; their meaning, unit and range are in
+``gyropto_ros/parameters.py`` (``CONTROLLER``). Keys are flat (ROS parameter names). The node shell's keys
+(joint names, command output, ...: the schema's read-only ones) are ``NODE_KEYS``; everything else belongs to
+``ControllerConfig`` and is validated here, with errors that name the file, the key, the value and the range.
 """
 
 from __future__ import annotations
@@ -16,24 +13,13 @@ import dataclasses
 from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
-from gyropto_ros.config import ConfigError, check_range, load_yaml, number
+from gyropto_ros.config import ConfigError, check_range, number, ros_parameters
+from gyropto_ros.parameters import CONTROLLER, by_name, check
 
 CONFIG_FILE = "controller.yaml"
-NODE_KEY = "/**/controller_node"
-
-COMMAND_OUTPUTS = ("float64", "float64_multi_array")
-
-# Parameters of the node shell (not of the pure controller), with their defaults.
-NODE_PARAMETERS: dict[str, Any] = {
-    "autostart": True,
-    "joint_names": ["float_pitch", "float_yaw", "ring", "spin_axis", "flywheel"],
-    "command_output": "float64",
-    "command_topic": "",  # "" = the contract's coupling/cc_command; e.g. /coupling_controller/commands
-    "safe_ack_timeout": 3.5,
-    "cc_applied_joint": "coupling",  # joint_states entry whose effort is the applied c_c; "" = never reported
-    "stamp_source": "header",  # header | arrival (a driver that does not stamp its joint_states)
-}
-STAMP_SOURCES = ("header", "arrival")
+NODE_KEYS = tuple(p.name for p in CONTROLLER if not p.dynamic)  # the node shell's, fixed once it runs
+COMMAND_OUTPUTS = by_name(CONTROLLER)["command_output"].choices
+STAMP_SOURCES = by_name(CONTROLLER)["stamp_source"].choices
 
 
 @dataclass(frozen=True)
@@ -70,6 +56,7 @@ class ControllerConfig:
     fault_window: float  # [samples]
     fault_recovery_samples: float  # consecutive consistent samples that end a fault
     recovery_sigma: float  # [σ] "consistent" also means a flywheel innovation below this
+    fault_recovery_counts: float  # [counts] ... and each faulty encoder turned by more than this over the run
     adaptation_window: float  # [samples] time constant of the spin-axis noise adaptation
     # estimator: encoders
     counts_per_rev: float
@@ -86,19 +73,11 @@ class ControllerConfig:
         self.validate()
 
     def validate(self, source: str | None = None) -> None:
+        """Each value within its schema range (``parameters.CONTROLLER``), then the relations between them."""
         src = source or f"config/{CONFIG_FILE}"
         for f in fields(self):
-            v = getattr(self, f.name)
-            number({f.name: v}, f.name, src)  # finite number
-        pos = ("coupling_cc_rate_max", "law_fast_time", "law_slow_time", "law_min_speed", "law_reference_speed",
-               "law_speed_scale_max", "law_slip_std_max",
-               "watchdog_timeout", "time_jump_forward", "clock_step_tolerance", "max_acceleration",
-               "outlier_counts", "recovery_sigma", "counts_per_rev", "inertia_flywheel_polar",
-               "spin_axis_jerk_density", "flywheel_accel_density", "initial_speed_std", "initial_accel_std")
-        for key in pos:
-            check_range(key, getattr(self, key), src, gt=0.0)
-        for key in ("coupling_cc_min", "law_deadband", "encoder_noise", "generator_cg"):
-            check_range(key, getattr(self, key), src, ge=0.0)
+            number({f.name: getattr(self, f.name)}, f.name, src)  # a finite number
+        check(CONTROLLER, dataclasses.asdict(self), src)
         if not self.coupling_cc_max > self.coupling_cc_min:
             raise ConfigError(f"coupling_cc_max = {self.coupling_cc_max} in {src}: must be > coupling_cc_min "
                               f"({self.coupling_cc_min})")
@@ -107,10 +86,6 @@ class ControllerConfig:
         if not self.law_slow_time > self.law_fast_time:
             raise ConfigError(f"law_slow_time = {self.law_slow_time} in {src}: must be > law_fast_time "
                               f"({self.law_fast_time})")
-        for key in ("fault_outliers", "fault_window", "fault_recovery_samples", "adaptation_window"):
-            check_range(key, getattr(self, key), src, ge=1.0)
-            if getattr(self, key) != int(getattr(self, key)):
-                raise ConfigError(f"{key} = {getattr(self, key)} in {src}: must be a whole number of samples")
         if not self.fault_outliers <= self.fault_window:
             raise ConfigError(f"fault_outliers = {self.fault_outliers} in {src}: must be <= fault_window "
                               f"({self.fault_window})")
@@ -131,10 +106,10 @@ class ControllerConfig:
         """Build from flat parameters; node-shell keys are ignored, unknown keys are errors."""
         src = source or f"config/{CONFIG_FILE}"
         known = set(cls.keys())
-        unknown = sorted(k for k in values if k not in known and k not in NODE_PARAMETERS)
+        unknown = sorted(k for k in values if k not in known and k not in NODE_KEYS)
         if unknown:
             raise ConfigError(f"unknown parameter(s) {', '.join(unknown)} in {src}: known are "
-                              f"{', '.join(sorted(known | set(NODE_PARAMETERS)))}")
+                              f"{', '.join(sorted(known | set(NODE_KEYS)))}")
         obj = cls.__new__(cls)  # bypass __post_init__ so that errors name this source
         for f in fields(cls):
             object.__setattr__(obj, f.name, number(values, f.name, src))
@@ -149,11 +124,7 @@ class ControllerConfig:
 
 def node_parameters(path: str = CONFIG_FILE) -> dict[str, Any]:
     """The ``ros__parameters`` mapping of ``controller_node`` in ``path`` (all keys, core and node)."""
-    data = load_yaml(path)
-    node = data.get(NODE_KEY)
-    if not isinstance(node, Mapping) or not isinstance(node.get("ros__parameters"), Mapping):
-        raise ConfigError(f"'{NODE_KEY}: ros__parameters' missing in {path}")
-    return dict(node["ros__parameters"])
+    return ros_parameters(path, "controller_node")
 
 
 def load_controller_config(path: str = CONFIG_FILE) -> ControllerConfig:

@@ -35,16 +35,16 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Sequence
 
+from gyropto_ros.contract import FLYWHEEL, FLYWHEEL_INDEX, JOINT_NAMES, SPIN_AXIS, SPIN_AXIS_INDEX
 from gyropto_ros.control.config import ControllerConfig
 from gyropto_ros.control.estimator import Estimate, SlipEstimator
-from gyropto_ros.control.health import EncoderCheck
+from gyropto_ros.control.health import EncoderCheck, wrap_angle
 from gyropto_ros.control.law import CouplingLaw
 from gyropto_ros.control.watchdog import DROPPED, STALE, Watchdog, judge_stamp
 
 MAX_ABS_ANGLE = 1.0e9  # [rad] sanity bound on encoder angles (163 days at 70 rad/s of an unwrapped count)
-SPIN_AXIS_INDEX, FLYWHEEL_INDEX = 3, 4  # in contract joint order
-ENCODERS = ((SPIN_AXIS_INDEX, "spin_axis"), (FLYWHEEL_INDEX, "flywheel"))
-N_JOINTS = 5
+ENCODERS = ((SPIN_AXIS_INDEX, SPIN_AXIS), (FLYWHEEL_INDEX, FLYWHEEL))  # the ones the estimator uses
+N_JOINTS = len(JOINT_NAMES)
 # DiagnosticStatus levels (diagnostic_msgs), written here so the core decides them without importing ROS
 OK_LEVEL, WARN_LEVEL, ERROR_LEVEL, STALE_LEVEL = 0, 1, 2, 3
 
@@ -105,6 +105,9 @@ class Controller:
         self.fault: str = ""  # the fault's description, "" when none
         self.last_outlier = ""
         self.consistent_run = 0  # consecutive consistent samples during a fault
+        self.faulty: set[int] = set()  # indices (ENCODERS) of the encoders at fault
+        self.travel = [0.0] * len(ENCODERS)  # [rad] net turn of each encoder over the consistent run
+        self.last_angle: list[float | None] = [None] * len(ENCODERS)
 
     # -- configuration -------------------------------------------------------------------------------
     def reconfigure(self, config: ControllerConfig) -> None:
@@ -152,7 +155,7 @@ class Controller:
         if why and why not in ("initialised", "waiting for plausible encoder samples"):
             self._reset(why, estimator=False)
             note = why
-        note = self._encoder_health(use, stamp) or note
+        note = self._encoder_health(use, stamp, (spin_axis, flywheel)) or note
         self.last_stamp, self.last_arrival = stamp, arrival
         if self.watchdog.feed(arrival):
             note = "measurements resumed" + (f"; {note}" if note else "")
@@ -227,11 +230,13 @@ class Controller:
         self.cc_applied_source = "reported"
         return applied
 
-    def _encoder_health(self, use: tuple[bool, bool], stamp: float) -> str:
+    def _encoder_health(self, use: tuple[bool, bool], stamp: float, angles: tuple[float, float]) -> str:
         """Count each encoder's outliers; ``fault_outliers`` within ``fault_window`` samples make a fault (the
-        estimator restarts; the fault holds until ``fault_recovery_samples`` consecutive samples are plausible
-        and the flywheel's innovation stays below ``recovery_sigma``). Returns the text of a fault that
-        starts or ends, else ""."""
+        estimator restarts). The fault holds until ``fault_recovery_samples`` consecutive samples are plausible
+        with the flywheel's innovation below ``recovery_sigma``, and until each faulty encoder has turned by
+        more than ``fault_recovery_counts`` over that run: a frozen count is plausible sample after sample,
+        and while the coupling is weak the flywheel's model cannot tell a stopped spin axis from a turning
+        one. Returns the text of a fault that starts or ends, else ""."""
         c = self.config
         started = ""
         for i, (_, name) in enumerate(ENCODERS):
@@ -242,6 +247,7 @@ class Controller:
                 self.last_outlier = (f"{name} at {stamp:.6f} s: implied acceleration "
                                      f"{self.checks[i].acceleration:.3g} rad/s²")
             if sum(window) >= c.fault_outliers:
+                self.faulty.add(i)
                 a = self.checks[i].acceleration
                 started = started or (f"encoder fault on {name}: {sum(window)} implausible samples in the last "
                                       f"{len(window)} (implied acceleration {a:.3g} rad/s²): stuck, jumping or "
@@ -250,7 +256,7 @@ class Controller:
             if not self.fault:
                 self.counters.faults += 1
             self.fault = started
-            self.consistent_run = 0
+            self._restart_recovery()
             for window in self.outliers:
                 window.clear()
             self._reset(started, checks=False)  # re-lock the estimate onto the data
@@ -258,12 +264,34 @@ class Controller:
         if self.fault:
             z_fly = self.estimator.innovation_sigma[1]
             consistent = all(use) and self.estimator.initialised and math.isfinite(z_fly) and z_fly < c.recovery_sigma
-            self.consistent_run = self.consistent_run + 1 if consistent else 0
-            if self.consistent_run >= c.fault_recovery_samples:
+            if not consistent:
+                self._restart_recovery()
+                return ""
+            self.consistent_run += 1
+            for i in self.faulty:
+                if self.last_angle[i] is not None:
+                    self.travel[i] += wrap_angle(angles[i] - self.last_angle[i])
+                self.last_angle[i] = angles[i]
+            if self.consistent_run >= c.fault_recovery_samples and self._turned() is None:
                 ended = f"encoder data consistent again ({self.fault})"
                 self.fault = ""
+                self.faulty.clear()
                 return ended
         return ""
+
+    def _restart_recovery(self) -> None:
+        self.consistent_run = 0
+        self.travel = [0.0] * len(ENCODERS)
+        self.last_angle = [None] * len(ENCODERS)
+
+    def _turned(self) -> str | None:
+        """None when every faulty encoder has turned by more than ``fault_recovery_counts`` over the consistent
+        run, else what is missing."""
+        need = self.config.fault_recovery_counts * 2.0 * math.pi / self.config.counts_per_rev
+        short = [f"{ENCODERS[i][1]} turned {abs(self.travel[i]) / need * self.config.fault_recovery_counts:.1f} "
+                 f"of {self.config.fault_recovery_counts:g} counts" for i in sorted(self.faulty)
+                 if abs(self.travel[i]) <= need]
+        return "; ".join(short) or None
 
     def _trusted(self, estimate: Estimate) -> bool:
         c = self.config
@@ -333,6 +361,8 @@ class Controller:
             "last_outlier": self.last_outlier,
             "faults": k.faults,
             "fault": self.fault,
+            "fault_recovery": (f"{self.consistent_run} of {self.config.fault_recovery_samples:g} consistent samples; "
+                               f"{self._turned() or 'turned enough'}") if self.fault else "",
             "nis": self.estimator.nis,
             "innovation_spin_axis_sigma": self.estimator.innovation_sigma[0],
             "innovation_flywheel_sigma": self.estimator.innovation_sigma[1],

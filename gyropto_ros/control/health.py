@@ -22,7 +22,8 @@ from dataclasses import dataclass, field
 _TWO_PI = 2.0 * math.pi
 
 
-def _wrap(angle: float) -> float:
+def wrap_angle(angle: float) -> float:
+    """``angle`` [rad] wrapped to [−π, π)."""
     return (angle + math.pi) % _TWO_PI - math.pi
 
 
@@ -51,8 +52,8 @@ class EncoderCheck:
             self.reset()
             self.good.append((stamp, angle))
             return True
-        speed0 = _wrap(a1 - a0) / dt0
-        error = _wrap(angle - a1) - speed0 * dt1  # [rad] departure from the last speed, over dt1
+        speed0 = wrap_angle(a1 - a0) / dt0
+        error = wrap_angle(angle - a1) - speed0 * dt1  # [rad] departure from the last speed, over dt1
         self.acceleration = 2.0 * error / (dt1 * (dt0 + dt1))
         # the last speed comes from two quantised angles dt0 apart: extrapolated over dt1 it errs by up to
         # (1 + dt1/dt0) times their error, which the floor bounds

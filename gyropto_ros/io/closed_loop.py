@@ -34,12 +34,15 @@ class ClosedLoop:
     """One closed-loop run in ``out`` (``out/bag``, ``out/logs/<node>.log``).
 
     ``overrides`` maps a node name to extra ``-p`` parameters; ``nodes`` picks which nodes start with
-    :meth:`start` (the others can be started later with :meth:`start_node`).
+    :meth:`start` (the others can be started later with :meth:`start_node`). ``namespace`` moves every node
+    (``-r __ns:=``); ``clock_topic`` remaps ``/clock`` (``"clock"``: into the namespace, so that two loops run
+    side by side on one domain).
     """
 
     def __init__(self, out: Path, preset: str, seed: int = -1, duration: float = 300.0, dof: int = 4,
                  record: bool = True, overrides: Mapping[str, Mapping[str, object]] | None = None,
-                 nodes: tuple[str, ...] = ORDER):
+                 nodes: tuple[str, ...] = ORDER, namespace: str = contract.DEFAULT_NAMESPACE,
+                 clock_topic: str = contract.CLOCK):
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.node import Node
@@ -54,6 +57,11 @@ class ClosedLoop:
             raise ClosedLoopError(f"{self.bag} exists already: choose another output folder")
         self.duration = duration
         self.nodes = tuple(n for n in nodes if record or n != "bag_record")
+        self.namespace = "/" + namespace.strip("/")
+        self.clock_topic = contract.resolve(clock_topic, self.namespace)
+        self.remaps = {"__ns": self.namespace}
+        if self.clock_topic != contract.CLOCK:
+            self.remaps[contract.CLOCK] = self.clock_topic
         sim_time = {"use_sim_time": True}
         self.params: dict[str, dict[str, object]] = {
             "bag_record": {"output": str(self.bag)},
@@ -69,7 +77,7 @@ class ClosedLoop:
         self._context = rclpy.Context()
         rclpy.init(context=self._context)
         self._observer = Node("gyropto_closed_loop", context=self._context)
-        self._observer.create_subscription(Clock, contract.CLOCK, self._on_clock, contract.CLOCK_QOS)
+        self._observer.create_subscription(Clock, self.clock_topic, self._on_clock, contract.CLOCK_QOS)
         self.recorded_clock = 0  # /clock messages in the bag so far (the recorder's diagnostics)
         self._observer.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diagnostics,
                                            contract.DIAGNOSTICS_QOS)
@@ -82,9 +90,9 @@ class ClosedLoop:
 
     def _on_diagnostics(self, msg) -> None:
         for s in msg.status:
-            if s.name.rsplit("/", 1)[-1] == "bag_record":
+            if s.name == f"{self.namespace}/bag_record":
                 for kv in s.values:
-                    if kv.key == contract.CLOCK:
+                    if kv.key == self.clock_topic:
                         self.recorded_clock = int(kv.value)
 
     # ---- processes -----------------------------------------------------------------------------------
@@ -108,10 +116,11 @@ class ClosedLoop:
 
     def start_node(self, name: str, wait: bool = True) -> subprocess.Popen:
         files = [config_path(PARAMETER_FILES[name])] if name in PARAMETER_FILES else []
-        proc = start(name, *ros_arguments(self.params.get(name), files), log_path=self.logs / f"{name}.log")
+        proc = start(name, *ros_arguments(self.params.get(name), files, self.remaps),
+                     log_path=self.logs / f"{name}.log")
         self.procs[name] = proc
         if wait:
-            ok = wait_for_node(self._observer, name, proc=proc)  # spins the observer itself
+            ok = wait_for_node(self._observer, name, namespace=self.namespace, proc=proc)  # spins the observer
             if not ok:
                 raise ClosedLoopError(f"{name} did not start: see {self.log(name)}")
         return proc

@@ -4,6 +4,7 @@ declaration with validation errors that name the parameter, and diagnostics mess
 from __future__ import annotations
 
 import faulthandler
+import math
 import os
 import sys
 import traceback
@@ -12,6 +13,7 @@ from typing import Any, Callable, Mapping
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.node import Node
@@ -19,10 +21,12 @@ from rclpy.signals import SignalHandlerOptions
 
 from gyropto_ros.config import ConfigError, config_path
 from gyropto_ros.io.stop import StopRequest, StopRequested
+from gyropto_ros.parameters import Param, by_name
 
 RCLError = _rclpy.RCLError
 EXIT_ERROR = 1
 EXIT_BAD_PARAMETERS = 2
+INT64_MAX = 2**63 - 1
 
 
 def run_node(factory: Callable[[], Node], args=None, spin: Callable[[Node, StopRequest], None] | None = None
@@ -133,22 +137,55 @@ def _where(exc: BaseException) -> str:
     return f"{Path(f.filename).name}:{f.lineno} in {f.name}"
 
 
-def declare(node: Node, defaults: Mapping[str, Any]) -> dict[str, Any]:
-    """Declare each parameter with its default (overridden by --params-file / -p) and return the
-    values. Type mismatches raise ConfigError naming the parameter."""
+def declare(node: Node, defaults: Mapping[str, Any], schema: tuple[Param, ...] = ()) -> dict[str, Any]:
+    """Declare each parameter with its default (overridden by --params-file / -p) and, when ``schema`` describes
+    it, its ParameterDescriptor (description with the unit, range, read-only unless dynamic); return the values.
+    A value of the wrong type or out of range is a ConfigError naming the parameter and the range."""
+    described = by_name(schema)
+    where = f"parameters of {node.get_fully_qualified_name()}"
     values = {}
     for name, default in defaults.items():
+        p = described.get(name)
         try:
-            node.declare_parameter(name, default)
+            node.declare_parameter(name, default, descriptor(p, default) if p else ParameterDescriptor())
             values[name] = node.get_parameter(name).value
-        except Exception as exc:  # InvalidParameterTypeException and friends
-            raise ConfigError(f"parameter '{name}' of node {node.get_name()}: {exc}") from exc
+        except Exception as exc:  # out of the descriptor's range, a type mismatch, ...
+            override = getattr(node, "_parameter_overrides", {}).get(name)  # rclpy keeps the -p/--params-file values
+            if p is not None and override is not None:
+                p.check(override.value, where)  # our words for it (name, value, range) if it is out of range
+            raise ConfigError(f"parameter '{name}' of node {node.get_fully_qualified_name()}: {exc}") from exc
+        if p is not None:
+            p.check(values[name], where)
     return values
+
+
+def descriptor(p: Param, default: Any) -> ParameterDescriptor:
+    """The ROS ParameterDescriptor of schema entry ``p`` for a parameter whose default is ``default``."""
+    text = p.description + (f" [{p.unit}]" if p.unit else "")
+    d = ParameterDescriptor(description=text, read_only=not p.dynamic)
+    if p.choices:
+        d.additional_constraints = "one of: " + ", ".join(p.choices)
+    elif p.items:
+        d.additional_constraints = f"{p.items} entries" + (f", each {p.range_text()}" if p.range_text() else "")
+    elif isinstance(default, bool) or not isinstance(default, (int, float)):
+        pass
+    elif isinstance(default, int):
+        lo = (int(p.gt) + 1 if p.gt is not None else int(p.ge)) if p.lower is not None else -INT64_MAX
+        hi = (int(p.lt) - 1 if p.lt is not None else int(p.le)) if p.upper is not None else INT64_MAX
+        d.integer_range = [IntegerRange(from_value=lo, to_value=hi, step=1)]
+    elif p.lower is not None or p.upper is not None:
+        lo = -math.inf if p.lower is None else float(p.lower)
+        hi = math.inf if p.upper is None else float(p.upper)
+        d.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
+        if p.gt is not None or p.lt is not None:
+            d.additional_constraints = f"{p.range_text()} (the range's ends excluded where it says so)"
+    return d
 
 
 def status(name: str, level: int, message: str, values: Mapping[str, Any] | None = None,
            hardware_id: str = "gyropto") -> DiagnosticStatus:
-    """One DiagnosticStatus; levels are DiagnosticStatus.OK / WARN / ERROR / STALE."""
+    """One DiagnosticStatus; levels are DiagnosticStatus.OK / WARN / ERROR / STALE (``node_status`` for a
+    node's own)."""
     s = DiagnosticStatus()
     s.level = bytes([level]) if isinstance(level, int) else level
     s.name = name
@@ -156,6 +193,20 @@ def status(name: str, level: int, message: str, values: Mapping[str, Any] | None
     s.hardware_id = hardware_id
     s.values = [KeyValue(key=str(k), value=str(v)) for k, v in (values or {}).items()]
     return s
+
+
+def node_status(node: Node, level: int, message: str, values: Mapping[str, Any] | None = None
+                ) -> DiagnosticStatus:
+    """A node's DiagnosticStatus: named by the node's fully qualified name, ``hardware_id`` = the device = the
+    node's namespace (``gyropto``, ``rig1``: one device per namespace)."""
+    return status(node.get_fully_qualified_name(), level, message, values,
+                  hardware_id=node.get_namespace().strip("/") or "gyropto")
+
+
+def publish_status(node: Node, publisher, level: int, message: str, values: Mapping[str, Any] | None = None
+                   ) -> None:
+    """Publish the node's status on /diagnostics, stamped by the node's clock."""
+    publisher.publish(diagnostic_array(node.get_clock().now().to_msg(), [node_status(node, level, message, values)]))
 
 
 def diagnostic_array(stamp, statuses) -> DiagnosticArray:

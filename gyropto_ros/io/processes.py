@@ -32,9 +32,13 @@ def executable(name: str) -> Path:
     return path
 
 
-def ros_arguments(params: Mapping[str, object] | None = None, params_files: Iterable[str | Path] = ()) -> list[str]:
-    """``--ros-args --params-file F ... -p name:=value ...`` (values in YAML syntax)."""
+def ros_arguments(params: Mapping[str, object] | None = None, params_files: Iterable[str | Path] = (),
+                  remaps: Mapping[str, str] | None = None) -> list[str]:
+    """``--ros-args -r from:=to ... --params-file F ... -p name:=value ...`` (values in YAML syntax; remap
+    ``__ns`` to move the node to another namespace)."""
     args = ["--ros-args"]
+    for src, dst in (remaps or {}).items():
+        args += ["-r", f"{src}:={dst}"]
     for f in params_files:
         args += ["--params-file", str(f)]
     for key, value in (params or {}).items():

@@ -107,12 +107,17 @@ def _impl():
 
 
 class SubscriptionPump:
-    """Waits on a fixed list of subscriptions (and the stop request's guard condition) in one reused wait set."""
+    """Waits on a fixed list of subscriptions (and the stop request's guard condition) in one reused wait set.
+    Given ``node``, it also answers that node's services (``ServicePoll``) every ``cold_period`` [s]."""
 
-    def __init__(self, context, subscriptions: Sequence[Subscription], stop=None):
+    def __init__(self, context, subscriptions: Sequence[Subscription], stop=None, node=None,
+                 cold_period: float = 0.05):
         self._context = context
         self._subscriptions = list(subscriptions)
         self._stop = stop
+        self._services = ServicePoll(node) if node is not None else None
+        self.cold_period = cold_period
+        self._next_cold = 0.0
         guards = 1 if stop is not None and stop.guard is not None else 0
         self._wait_set = _impl().WaitSet(len(self._subscriptions), guards, 0, 0, 0, 0, context.handle)
 
@@ -126,6 +131,13 @@ class SubscriptionPump:
         """Wait up to ``timeout`` [s] for messages, run the callbacks of all that are queued; returns how
         many. Raises StopRequested (SIGINT/SIGTERM) or ExternalShutdownException (context shut down)."""
         self._check()
+        handled = 0
+        if self._services is not None:
+            now = time.monotonic()
+            if now >= self._next_cold:
+                self._next_cold = now + self.cold_period
+                handled += self._services.poll()
+            timeout = min(timeout, max(self._next_cold - now, 0.0))
         ws = self._wait_set
         with self._context.handle:
             ws.clear_entities()
@@ -138,7 +150,6 @@ class SubscriptionPump:
             ws.wait(max(0, int(timeout * 1e9)))
             ready = ws.get_ready_entities("subscription")
         self._check()
-        handled = 0
         for sub in self._subscriptions:
             if sub.handle.pointer not in ready:
                 continue
@@ -148,6 +159,8 @@ class SubscriptionPump:
 
     def destroy(self) -> None:
         self._wait_set = None
+        if self._services is not None:
+            self._services.destroy()
 
 
 class NodePump:
@@ -184,6 +197,7 @@ class NodePump:
 
             self._wake = self._own_guard = SignalHandlerGuardCondition(self._context)
         self._sets: dict[str, tuple[tuple[int, ...], object]] = {}
+        self._services = ServicePoll(node)
         self.cold_period = cold_period
         self._next_cold = 0.0
 
@@ -191,6 +205,7 @@ class NodePump:
         """Free the wait sets and our guard condition, before the node's entities are destroyed (the executor's
         wait sets never outlive a wait; ours must not outlive the entities they pointed to)."""
         self._sets.clear()
+        self._services.destroy()
         if self._own_guard is not None:
             self._own_guard.destroy()
             self._own_guard = None
@@ -226,7 +241,7 @@ class NodePump:
         now = time.monotonic()
         if now >= self._next_cold:
             self._next_cold = now + self.cold_period
-            handled += self._serve_cold(list(node.services), list(node.waitables))
+            handled += self._services.poll()
             self._check()
         subs, timers, guards = list(node.subscriptions), list(node.timers), list(node.guards)
         ws = self._wait_set("hot", (len(subs), len(guards) + 1, len(timers), 0, 0, 0))
@@ -259,8 +274,26 @@ class NodePump:
                 handled += 1
         return handled
 
-    def _serve_cold(self, services, waitables) -> int:
-        """Poll (no wait) the services and QoS event handlers; run what is ready."""
+class ServicePoll:
+    """A node's services (parameters, lifecycle) and QoS event handlers, polled without waiting in a reused rcl
+    wait set: request → callback → response. The pumps call ``poll`` every ``cold_period``."""
+
+    def __init__(self, node):
+        self._node = node
+        self._context = node.context
+        self._set: tuple[tuple[int, ...], object] | None = None
+
+    def destroy(self) -> None:
+        self._set = None
+
+    def _wait_set(self, counts: tuple[int, ...]):
+        if self._set is None or self._set[0] != counts:
+            self._set = (counts, _impl().WaitSet(*counts, self._context.handle))
+        return self._set[1]
+
+    def poll(self) -> int:
+        """Serve what is ready; returns the number of callbacks run."""
+        services, waitables = list(self._node.services), list(self._node.waitables)
         if not services and not waitables:
             return 0
         n_services, n_events, n_subs, n_guards, n_timers = len(services), 0, 0, 0, 0
@@ -271,7 +304,7 @@ class NodePump:
             n_timers += n.num_timers
             n_services += n.num_services
             n_events += n.num_events
-        ws = self._wait_set("cold", (n_subs, n_guards, n_timers, 0, n_services, n_events))
+        ws = self._wait_set((n_subs, n_guards, n_timers, 0, n_services, n_events))
         with self._context.handle:
             ws.clear_entities()
             for srv in services:
@@ -353,12 +386,12 @@ def node_pump(node, stop=None, lean: bool | None = None):
 
 
 def subscription_pump(node, subscriptions: Sequence[Subscription], stop=None, lean: bool | None = None):
-    """``SubscriptionPump`` over ``subscriptions`` of ``node``, or the executor fallback (it serves the whole
-    node) when the internals are missing."""
+    """``SubscriptionPump`` over ``subscriptions`` of ``node`` that answers the node's services too, or the
+    executor fallback (it serves the whole node) when the internals are missing."""
     if lean is None:
         lean = lean_pumps_available()
     if lean:
-        return SubscriptionPump(node.context, subscriptions, stop=stop)
+        return SubscriptionPump(node.context, subscriptions, stop=stop, node=node)
     return node_pump(node, stop=stop, lean=False)
 
 

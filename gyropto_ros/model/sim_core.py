@@ -27,19 +27,21 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
-from gyropto_ros.config import ConfigError, check_range, choice, config_path, load_yaml, number, section
+from gyropto_ros.config import ConfigError, check_range, number, ros_parameters
+from gyropto_ros.contract import JOINT_NAMES
 from gyropto_ros.model.sensors import SensorConfig, SensorModel
+from gyropto_ros.parameters import SIM, by_name, check
 
-MODES = ("lockstep", "real_time")
+MODES = by_name(SIM)["mode"].choices
 PARAMETERS = "sim_node parameters"
 PARAMETERS_FILE = "sim.yaml"  # in config/: the node's parameters, also its defaults
 NODE_KEY = "/**/sim_node"
-JOINTS = 5  # float_pitch, float_yaw, ring, spin_axis, flywheel (io/contract.JOINT_NAMES)
+JOINTS = len(JOINT_NAMES)
 GRID_TOLERANCE = 1e-6  # s: how far a stamp may sit from the sample grid
 LATENESS_WINDOW = 60.0  # s of periods over which the real-time lateness quantiles are reported
 AHEAD_CHUNK = 64  # grid points of excitation computed ahead per convolution call (when the samples are there)
@@ -76,33 +78,24 @@ class SimConfig:
     source: str = PARAMETERS
 
     def __post_init__(self):
+        """Each value within its schema range (``parameters.SIM``), then the relations between them."""
         src = self.source
-        choice({"mode": self.mode}, "mode", MODES, src)
-        number({"control_rate": self.control_rate}, "control_rate", src, gt=0, le=10000)
-        number({"physics_step": self.physics_step}, "physics_step", src, gt=0, le=self.control_period)
-        if self.dof not in (3, 4):
-            raise ConfigError(f"dof = {self.dof!r} in {src}: must be 3 or 4")
-        number({"duration": self.duration}, "duration", src, ge=0)
+        values = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("sensor", "source")}
+        values.update(encoder_counts=list(self.sensor.encoder_counts),
+                      position_noise=list(self.sensor.position_noise),
+                      velocity_noise=list(self.sensor.velocity_noise), sensor_seed=self.sensor.seed)
+        for key in ("control_rate", "physics_step", "duration", "coupling_cc_min", "coupling_cc_max",
+                    "coupling_cc_initial", "command_timeout", "wave_timeout", "wave_sample_rate",
+                    "max_abs_elevation", "max_wave_lead", "diagnostics_period", "initial_ring",
+                    "initial_ring_speed"):
+            number(values, key, src)  # a finite number
+        check(SIM, values, src)
         if not isinstance(self.device_file, str) or not self.device_file:
             raise ConfigError(f"device_file = {self.device_file!r} in {src}: must name a device YAML file")
-        number({"coupling_cc_min": self.coupling_cc_min}, "coupling_cc_min", src, ge=0)
-        number({"coupling_cc_max": self.coupling_cc_max}, "coupling_cc_max", src, gt=self.coupling_cc_min)
-        number({"coupling_cc_initial": self.coupling_cc_initial}, "coupling_cc_initial", src,
-               ge=self.coupling_cc_min, le=self.coupling_cc_max)
-        number({"command_timeout": self.command_timeout}, "command_timeout", src, ge=0)
-        number({"command_timeouts_before_free_run": self.command_timeouts_before_free_run},
-               "command_timeouts_before_free_run", src, ge=1, integer=True)
-        number({"wave_timeout": self.wave_timeout}, "wave_timeout", src, gt=0)
-        number({"wave_sample_rate": self.wave_sample_rate}, "wave_sample_rate", src, gt=0, le=10000)
-        number({"max_abs_elevation": self.max_abs_elevation}, "max_abs_elevation", src, gt=0)
-        number({"max_wave_lead": self.max_wave_lead}, "max_wave_lead", src, gt=0)
-        number({"diagnostics_period": self.diagnostics_period}, "diagnostics_period", src, gt=0)
-        number({"real_time_priority": self.real_time_priority}, "real_time_priority", src, ge=0, le=99, integer=True)
-        number({"initial_ring": self.initial_ring}, "initial_ring", src)
-        number({"initial_ring_speed": self.initial_ring_speed}, "initial_ring_speed", src)
-        if len(self.sensor.encoder_counts) != JOINTS:
-            raise ConfigError(f"encoder_counts = {list(self.sensor.encoder_counts)} in {src}: must have {JOINTS} "
-                              "entries (float_pitch, float_yaw, ring, spin_axis, flywheel)")
+        check_range("physics_step", self.physics_step, src, le=self.control_period)
+        check_range("coupling_cc_max", self.coupling_cc_max, src, gt=self.coupling_cc_min)
+        check_range("coupling_cc_initial", self.coupling_cc_initial, src, ge=self.coupling_cc_min,
+                    le=self.coupling_cc_max)
 
     @property
     def control_period(self) -> float:
@@ -120,46 +113,13 @@ class SimConfig:
 
     @classmethod
     def from_parameters(cls, values: Mapping[str, Any], source: str = PARAMETERS) -> "SimConfig":
-        """From the node's parameter values (names as in docs/interfaces.md); ConfigError names the parameter."""
-
-        def num(key, **kw):
-            return number(values, key, source, **kw)
-
-        def seq(key):
-            v = values.get(key)
-            if isinstance(v, (str, bytes)) or not hasattr(v, "__len__") or len(v) != JOINTS:
-                raise ConfigError(f"{key} = {v!r} in {source}: must be a list of {JOINTS} numbers "
-                                  "(float_pitch, float_yaw, ring, spin_axis, flywheel)")
-            return tuple(v)
-
-        mode = values.get("mode")
-        if not isinstance(mode, str):
-            raise ConfigError(f"mode = {mode!r} in {source}: must be one of {', '.join(MODES)}")
-        sensor = SensorConfig(tuple(seq("encoder_counts")), seq("position_noise"), seq("velocity_noise"),
-                              int(num("sensor_seed", ge=0, integer=True)), source)
-        return cls(
-            mode=mode,
-            control_rate=num("control_rate", gt=0),
-            physics_step=num("physics_step", gt=0),
-            dof=int(num("dof", integer=True)),
-            duration=num("duration", ge=0),
-            device_file=values.get("device_file"),
-            coupling_cc_min=num("coupling_cc_min", ge=0),
-            coupling_cc_max=num("coupling_cc_max", ge=0),
-            coupling_cc_initial=num("coupling_cc_initial", ge=0),
-            command_timeout=num("command_timeout", ge=0),
-            command_timeouts_before_free_run=int(num("command_timeouts_before_free_run", ge=1, integer=True)),
-            wave_timeout=num("wave_timeout", gt=0),
-            wave_sample_rate=num("wave_sample_rate", gt=0),
-            max_abs_elevation=num("max_abs_elevation", gt=0),
-            max_wave_lead=num("max_wave_lead", gt=0),
-            diagnostics_period=num("diagnostics_period", gt=0),
-            real_time_priority=int(num("real_time_priority", ge=0, le=99, integer=True)),
-            initial_ring=num("initial_ring"),
-            initial_ring_speed=num("initial_ring_speed"),
-            sensor=sensor,
-            source=source,
-        )
+        """From the node's parameter values (names as in docs/interfaces.md); the checks are __post_init__'s
+        (ConfigError names the parameter, the value and the range)."""
+        check(SIM, values, source)  # the lists' lengths and ranges, before the sensor model takes them
+        sensor = SensorConfig(tuple(values["encoder_counts"]), tuple(values["position_noise"]),
+                              tuple(values["velocity_noise"]), int(values["sensor_seed"]), source)
+        names = [f.name for f in fields(cls) if f.name not in ("sensor", "source")]
+        return cls(**{k: values[k] for k in names if k in values}, sensor=sensor, source=source)
 
 
 # ---- the η stream and the excitation it drives ----------------------------------------------------------
@@ -631,9 +591,7 @@ def parameter_defaults(device_file: str | None = None, path: str = PARAMETERS_FI
     from gyropto_ros.model.parameters import load_device
     from gyropto_ros.waves import load_sea_state
 
-    p = config_path(path)
-    data = load_yaml(p)
-    params = dict(section(section(data, NODE_KEY, str(p)), "ros__parameters", str(p)))
+    params = ros_parameters(path, "sim_node")
     if device_file is not None:
         params["device_file"] = device_file
     device = load_device(params.get("device_file", "gyropto.yaml"))
