@@ -54,6 +54,17 @@ setup() {
   export PATH="$root/install/gyropto_ros/lib/gyropto_ros:$PATH"
 }
 
+# install_extra FILE WHY: pip-install an extra requirements set on first use (again when the file changes)
+install_extra() {
+  local file="$1" stamp="$stamps/$1"
+  if [ ! -f "$stamp" ] || [ "$file" -nt "$stamp" ] || { [ "$file" = requirements-sweep.txt ] && \
+       [ requirements-sweep-core.txt -nt "$stamp" ]; }; then
+    echo "[setup] installing $file ($2)"
+    python -m pip install -q -r "$file"
+    touch "$stamp"
+  fi
+}
+
 cmd="${1:-help}"
 shift || true
 mkdir -p log
@@ -62,6 +73,7 @@ case "$cmd" in
   demo) setup; exec gyropto demo "$@" ;;
   test)
     setup
+    install_extra requirements-sweep-core.txt "Dask, pyarrow, xarray, netCDF4, tqdm: the sweep engine's tests"
     # pytest exits 5 when it collected nothing: that is a failure here, never a pass.
     set +e
     python -m pytest "$@"
@@ -70,7 +82,13 @@ case "$cmd" in
     if [ "$rc" -eq 5 ]; then echo "run.sh: pytest collected no tests" >&2; exit 1; fi
     exit "$rc"
     ;;
-  gyropto) setup; exec gyropto "$@" ;;
+  gyropto)
+    setup
+    if [ "${1:-}" = sweep ]; then
+      install_extra requirements-sweep.txt "first use of gyropto sweep: Dask, pyarrow, xarray, netCDF4, tqdm, MHKiT; ~600 MB"
+    fi
+    exec gyropto "$@"
+    ;;
   shell) setup; exec bash -i ;;
   *) sed -n '2,8p' "$0"; [ "$cmd" = help ] || exit 2 ;;
 esac

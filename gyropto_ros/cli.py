@@ -12,6 +12,8 @@ JOBS = {
     "reproduce": ("gyropto_ros.jobs.reproduce", "reproduce the seed paper's figures (batch model, no ROS)"),
     "evaluate": ("gyropto_ros.jobs.evaluate", "semi-active law against fixed c_c over many seas (batch)"),
     "analyze": ("gyropto_ros.jobs.analyze", "summary and plots of a rosbag2 bag of the topic contract"),
+    "sweep": ("gyropto_ros.jobs.sweep", "operating envelope over a sea-state scatter on Dask: maps, power "
+              "matrix, annual energy"),
 }
 
 

@@ -34,6 +34,7 @@ import numpy as np
 
 from gyropto_ros.config import ConfigError, check_range, choice, config_path, load_yaml, number, section
 from gyropto_ros.model.sensors import SensorConfig, SensorModel
+from gyropto_ros.model.validity import float_motion
 
 MODES = ("lockstep", "real_time")
 PARAMETERS = "sim_node parameters"
@@ -42,6 +43,7 @@ NODE_KEY = "/**/sim_node"
 JOINTS = 5  # float_pitch, float_yaw, ring, spin_axis, flywheel (io/contract.JOINT_NAMES)
 GRID_TOLERANCE = 1e-6  # s: how far a stamp may sit from the sample grid
 LATENESS_WINDOW = 60.0  # s of periods over which the real-time lateness quantiles are reported
+MOTION_SAMPLES = 120  # diagnostics updates over which the float's motion statistics are taken
 AHEAD_CHUNK = 64  # grid points of excitation computed ahead per convolution call (when the samples are there)
 
 # diagnostic levels (diagnostic_msgs/DiagnosticStatus values)
@@ -272,6 +274,11 @@ class WaveStream:
         self.accepted += 1
         return None
 
+    def elevation(self, t: float) -> float:
+        """η [m] at the grid point nearest ``t`` (0 before the first sample, the last one after it)."""
+        k = int(round(t / self.dt))
+        return float(self._eta_window(k, k)[0][0])
+
     # -- coverage --------------------------------------------------------------------------------------
     def needed_index(self, t_end: float) -> int:
         """The last grid index whose η the excitation over ``[.., t_end]`` needs (one grid point beyond the
@@ -444,6 +451,8 @@ class SimCore:
         # lateness of the last LATENESS_WINDOW s of periods (bounded: its quantile is taken every diagnostics)
         self._lateness: deque[float] = deque(maxlen=max(1, int(LATENESS_WINDOW * config.control_rate)))
         self.lateness_max = 0.0
+        # (φ1, φ3, η) taken at each diagnostics update: the float's motion against the model's limits
+        self._motion: deque[tuple[float, float, float]] = deque(maxlen=MOTION_SAMPLES)
 
     # -- time ------------------------------------------------------------------------------------------
     @property
@@ -604,6 +613,18 @@ class SimCore:
             })
         problems = []
         level = OK
+        motion = self._float_motion()
+        if motion is not None:
+            values.update({
+                "float_pitch_significant_deg": f"{math.degrees(motion.pitch_significant):.1f}",
+                "float_yaw_significant_deg": f"{math.degrees(motion.yaw_significant):.1f}",
+                "float_heave_significant": f"{motion.heave_significant:.3f}",
+                "float_draft_change_significant": f"{motion.draft_significant:.3f}",
+                "model_valid": motion.valid,
+            })
+            if not motion.valid:
+                level = WARN
+                problems.append("outside the model's assumptions: " + "; ".join(motion.problems()))
         if not self.waves_started:
             level, problems = WARN, ["waiting for wave/elevation"]
         if self.wave_stalled:
@@ -619,6 +640,18 @@ class SimCore:
                 level = max(level, WARN)
                 problems.append(f"{count} {what}")
         return level, "; ".join(problems) if problems else "running", values
+
+    def _float_motion(self):
+        """The float's motion over the last ``MOTION_SAMPLES`` diagnostics updates (this one sampled now; None
+        until there are 10 samples): ``model.validity.float_motion`` of the pitch, yaw and η sampled."""
+        if self.waves_started and self.time > 0:
+            positions = self.model.joint_positions(self.x)
+            self._motion.append((float(positions[0]), float(positions[1]), self.waves.elevation(self.time)))
+        if len(self._motion) < 10:
+            return None
+        pitch, yaw, eta = np.array(self._motion).T
+        device = self.model.device
+        return float_motion(pitch, yaw, eta, device.lever_length, 0.5 * device.float_diameter)
 
 
 def parameter_defaults(device_file: str | None = None, path: str = PARAMETERS_FILE) -> dict[str, Any]:
