@@ -1,0 +1,131 @@
+#!/usr/bin/env python3
+"""Throughput of ``gyropto sweep``: cells per second on 1 and 2 Dask workers, Dask's overhead against a plain
+loop over the same cells, and the time of a full 10 × 10 × 3 seeds × 8 strategies × 600 s sweep.
+
+The cells: ``--seas`` seas of the full preset's grid (spread over it), one seed, every strategy (the law, the
+six fixed c_c, the hindsight best constant with its refinement runs), ``--duration`` s each, exactly as the
+sweep runs them (``jobs.sweep.plan`` and ``execute`` with an empty cache in a temporary folder). Measured in
+one run: a plain loop in this process (``run_cell``/``hindsight_best_constant``, no Dask), a LocalCluster of
+1 worker, one of 2 workers. Each worker (and the loop) first runs one short cell so that imports, the model
+build and the compiled kernel are not timed; the cluster's start-up is reported apart. The full sweep's time
+is extrapolated from the 2-worker run by the number of seas (every sea has the same mix of strategies).
+Prints one JSON line, then a table. Run it on a quiet machine: ``/work``-style ``quiet`` wrappers hold it.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import argparse  # noqa: E402
+import dataclasses  # noqa: E402
+import json  # noqa: E402
+import platform  # noqa: E402
+import sys  # noqa: E402
+import tempfile  # noqa: E402
+import time  # noqa: E402
+from pathlib import Path  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the checkout's gyropto_ros first
+
+from gyropto_ros.jobs.sweep import CellCache, execute, make_grid, plan, start_client  # noqa: E402
+from gyropto_ros.jobs.sweep_cell import (  # noqa: E402
+    hindsight_best_constant,
+    load_sweep_config,
+    run_cell,
+)
+
+FULL = {"seas": 100, "seeds": 3, "strategies": 8, "duration": 600.0}
+
+
+def bench_cells(n_seas: int, duration: float):
+    config = load_sweep_config()
+    grid = make_grid(config, config.presets["full"])
+    cells = plan(grid, config, [31], duration)
+    seas = sorted({(c.hs, c.tp) for c in cells})
+    pick = {seas[round(k * (len(seas) - 1) / max(1, n_seas - 1))] for k in range(n_seas)}
+    return [c for c in cells if (c.hs, c.tp) in pick], config
+
+
+def warm_cell(cells):
+    return dataclasses.replace(cells[0], duration=25.0, strategy="law")
+
+
+def plain_loop(cells) -> float:
+    run_cell(warm_cell(cells))
+    t0 = time.perf_counter()
+    done = {}
+    for c in cells:
+        if c.strategy != "hindsight":
+            done[c] = run_cell(c)
+    for c in cells:
+        if c.strategy == "hindsight":
+            done[c] = hindsight_best_constant(c, {cc: done[c.fixed(cc)] for cc in c.search[0]})
+    return time.perf_counter() - t0
+
+
+def dask_run(cells, workers: int) -> tuple[float, float]:
+    t0 = time.perf_counter()
+    client = start_client(None, workers)
+    client.wait_for_workers(workers)
+    warm = warm_cell(cells)
+    client.run(lambda: bool(run_cell(warm)))  # on every worker
+    startup = time.perf_counter() - t0
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            results, failures = execute(cells, client, CellCache(Path(tmp), "bench"), progress=False,
+                                        log=lambda s: None)
+            seconds = time.perf_counter() - t0
+        if failures or len(results) != len(cells):
+            raise RuntimeError(f"{len(failures)} cells failed: {next(iter(failures.values()), '')}")
+    finally:
+        client.close()
+        client.cluster.close()
+    return seconds, startup
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--seas", type=int, default=4, help="seas of the full grid (default 4)")
+    p.add_argument("--duration", type=float, default=600.0, help="seconds per run (default 600)")
+    p.add_argument("--quick", action="store_true", help="smoke run: 1 sea, 25 s")
+    args = p.parse_args(argv)
+    if args.quick:
+        args.seas, args.duration = 1, 25.0
+    cells, config = bench_cells(args.seas, args.duration)
+    plain = plain_loop(cells)
+    one, startup1 = dask_run(cells, 1)
+    two, startup2 = dask_run(cells, 2)
+    n = len(cells)
+    full_seas = FULL["seas"] * FULL["seeds"]
+    report = {
+        "seas": args.seas, "cells": n, "duration_s": args.duration, "strategies": len(config.fixed_cc) + 2,
+        "plain_loop_s": plain, "dask_1_worker_s": one, "dask_2_workers_s": two,
+        "cells_per_s_plain": n / plain, "cells_per_s_1_worker": n / one, "cells_per_s_2_workers": n / two,
+        "speedup_1_to_2": one / two, "dask_overhead": one / plain - 1.0,
+        "cluster_startup_s": [startup1, startup2],
+        "full_sweep": {**FULL, "cells": full_seas * FULL["strategies"],
+                       "extrapolated_s": two * full_seas / args.seas * (FULL["duration"] / args.duration),
+                       "from": f"the 2-worker run of {args.seas} seas x 1 seed at {args.duration:g} s, scaled by seas"
+                               + (" and duration" if args.duration != FULL["duration"] else "")},
+        "machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
+    }
+    print(json.dumps(report))
+    f = report["full_sweep"]
+    print(f"{n} cells ({args.seas} seas x {report['strategies']} strategies, {args.duration:g} s runs)")
+    print(f"{'':28s}{'seconds':>10s}{'cells/s':>10s}")
+    for label, s in (("plain loop (no Dask)", plain), ("Dask, 1 worker", one), ("Dask, 2 workers", two)):
+        print(f"{label:28s}{s:10.1f}{n / s:10.3f}")
+    print(f"speed-up 1 -> 2 workers: {one / two:.2f}x; "
+          f"Dask overhead over the loop: {100 * report['dask_overhead']:+.1f} %")
+    print(f"cluster start-up: {startup1:.1f} s (1 worker), {startup2:.1f} s (2 workers)")
+    print(f"full sweep (10 x 10 x 3 seeds x 8 strategies x 600 s, {f['cells']} cells): "
+          f"{f['extrapolated_s'] / 60:.0f} min on 2 workers (extrapolated from {f['from']})")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
