@@ -140,12 +140,18 @@ def start_client(scheduler: str | None, workers: int):
     """A Dask client: of the cluster at ``scheduler``, or of an embedded LocalCluster with ``workers`` one-thread
     worker processes. A task whose worker dies is run again on another one, up to Dask's
     ``distributed.scheduler.allowed-failures`` times (3), then it fails with ``KilledWorker``."""
+    import dask
     from distributed import Client, LocalCluster
 
     if scheduler:
         return Client(scheduler, timeout="30s")
+    # A cell is seconds of pure Python holding the GIL. The worker's statistical profiler (100 Hz), its
+    # event-loop tick (50 Hz) and memory monitor (10 Hz) each take the GIL from it. Two law cells on 1 worker
+    # against a plain loop: +9 % and +17 % with Dask's defaults, −1 % to +10 % with these (docs/benchmarks.md).
+    dask.config.set({"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "500ms",
+                     "distributed.worker.memory.monitor-interval": "1s"})
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
-                           silence_logs=logging.ERROR)
+                           silence_logs=logging.WARNING)  # a dead worker is reported by its nanny
     return Client(cluster)
 
 
