@@ -5,11 +5,13 @@ loop over the same cells, and the time of a full 10 × 10 × 3 seeds × 8 strate
 The cells: ``--seas`` seas of the full preset's grid (spread over it), one seed, every strategy (the law, the
 six fixed c_c, the hindsight best constant with its refinement runs), ``--duration`` s each, exactly as the
 sweep runs them (``jobs.sweep.plan`` and ``execute`` with an empty cache in a temporary folder). Measured in
-one run: a plain loop in this process (``run_cell``/``hindsight_best_constant``, no Dask), a LocalCluster of
-1 worker, one of 2 workers. Each worker (and the loop) first runs one short cell so that imports, the model
-build and the compiled kernel are not timed; the cluster's start-up is reported apart. The full sweep's time
-is extrapolated from the 2-worker run by the number of seas (every sea has the same mix of strategies).
-Prints one JSON line, then a table. Run it on a quiet machine: ``/work``-style ``quiet`` wrappers hold it.
+one run, ``--repeat`` rounds interleaved (loop, 1 worker, 2 workers, loop, ...): a plain loop in this process
+(``run_cell``/``hindsight_best_constant``, no Dask), a LocalCluster of 1 worker, one of 2 workers. Each
+worker (and the loop) first runs one short cell so that imports, the model build and the compiled kernel are
+not timed; the cluster's start-up is reported apart. Ratios use the best round of each (a shared machine's
+load only ever slows a round down); the medians are reported too. The full sweep's time is extrapolated from
+the best 2-worker round by the number of seas (every sea has the same mix of strategies).
+Prints one JSON line, then a table. Run it on a quiet machine.
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ import sys  # noqa: E402
 import tempfile  # noqa: E402
 import time  # noqa: E402
 from pathlib import Path  # noqa: E402
+
+import numpy as np  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the checkout's gyropto_ros first
 
@@ -89,16 +93,23 @@ def dask_run(cells, workers: int) -> tuple[float, float]:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--seas", type=int, default=4, help="seas of the full grid (default 4)")
+    p.add_argument("--seas", type=int, default=2, help="seas of the full grid (default 2)")
+    p.add_argument("--repeat", type=int, default=3, help="rounds (default 3)")
     p.add_argument("--duration", type=float, default=600.0, help="seconds per run (default 600)")
     p.add_argument("--quick", action="store_true", help="smoke run: 1 sea, 25 s")
     args = p.parse_args(argv)
     if args.quick:
-        args.seas, args.duration = 1, 25.0
+        args.seas, args.duration, args.repeat = 1, 25.0, 1
     cells, config = bench_cells(args.seas, args.duration)
-    plain = plain_loop(cells)
-    one, startup1 = dask_run(cells, 1)
-    two, startup2 = dask_run(cells, 2)
+    rounds = {"plain": [], "one": [], "two": []}
+    startup1 = startup2 = 0.0
+    for _ in range(args.repeat):
+        rounds["plain"].append(plain_loop(cells))
+        t, startup1 = dask_run(cells, 1)
+        rounds["one"].append(t)
+        t, startup2 = dask_run(cells, 2)
+        rounds["two"].append(t)
+    plain, one, two = (min(rounds[k]) for k in ("plain", "one", "two"))
     n = len(cells)
     full_seas = FULL["seas"] * FULL["seeds"]
     report = {
@@ -106,19 +117,22 @@ def main(argv=None) -> int:
         "plain_loop_s": plain, "dask_1_worker_s": one, "dask_2_workers_s": two,
         "cells_per_s_plain": n / plain, "cells_per_s_1_worker": n / one, "cells_per_s_2_workers": n / two,
         "speedup_1_to_2": one / two, "dask_overhead": one / plain - 1.0,
+        "rounds_s": rounds, "median_s": {k: float(np.median(v)) for k, v in rounds.items()},
         "cluster_startup_s": [startup1, startup2],
         "full_sweep": {**FULL, "cells": full_seas * FULL["strategies"],
                        "extrapolated_s": two * full_seas / args.seas * (FULL["duration"] / args.duration),
-                       "from": f"the 2-worker run of {args.seas} seas x 1 seed at {args.duration:g} s, scaled by seas"
+                       "from": f"the best 2-worker round of {args.seas} seas x 1 seed at {args.duration:g} s, "
+                               "scaled by seas"
                                + (" and duration" if args.duration != FULL["duration"] else "")},
         "machine": {"cpus": os.cpu_count(), "python": platform.python_version()},
     }
     print(json.dumps(report))
     f = report["full_sweep"]
     print(f"{n} cells ({args.seas} seas x {report['strategies']} strategies, {args.duration:g} s runs)")
-    print(f"{'':28s}{'seconds':>10s}{'cells/s':>10s}")
-    for label, s in (("plain loop (no Dask)", plain), ("Dask, 1 worker", one), ("Dask, 2 workers", two)):
-        print(f"{label:28s}{s:10.1f}{n / s:10.3f}")
+    print(f"{'':28s}{'best s':>10s}{'cells/s':>10s}{'median s':>10s}   (best of {args.repeat})")
+    for label, key in (("plain loop (no Dask)", "plain"), ("Dask, 1 worker", "one"), ("Dask, 2 workers", "two")):
+        best = min(rounds[key])
+        print(f"{label:28s}{best:10.1f}{n / best:10.3f}{report['median_s'][key]:10.1f}")
     print(f"speed-up 1 -> 2 workers: {one / two:.2f}x; "
           f"Dask overhead over the loop: {100 * report['dask_overhead']:+.1f} %")
     print(f"cluster start-up: {startup1:.1f} s (1 worker), {startup2:.1f} s (2 workers)")

@@ -24,6 +24,7 @@ def test_bench_sweep_smoke_run_reports_rates_speedup_overhead_and_the_full_sweep
     assert report["speedup_1_to_2"] == report["dask_1_worker_s"] / report["dask_2_workers_s"]
     assert report["dask_overhead"] == report["dask_1_worker_s"] / report["plain_loop_s"] - 1.0
     full = report["full_sweep"]
-    assert full["cells"] == 2400 and "2-worker run" in full["from"]
+    assert full["cells"] == 2400 and "2-worker round" in full["from"]
+    assert report["plain_loop_s"] == min(report["rounds_s"]["plain"])
     assert full["extrapolated_s"] == pytest.approx(report["dask_2_workers_s"] * 300 * 600 / 25.0)
     assert "speed-up 1 -> 2 workers" in out and "full sweep" in out

@@ -217,18 +217,18 @@ def plot(ds, grid, best_fixed: str, path: Path) -> list[Path]:
     y_edges = _edges(sc.hs, sc.hs_width) * grid.scale.length
     mean = ds.mean("seed")
     law = mean.sel(strategy="law")
-    motion_worst = ds.pitch_significant.max(("strategy", "seed"))
+    motion_worst = np.maximum(ds.pitch_significant, ds.yaw_significant).max(("strategy", "seed"))
     invalid = (ds.valid.fillna(1).min(("strategy", "seed")) < 0.5)
     panels = [
-        ("retention", "law: sync retention", law.retention, "viridis", (0, 1), ""),
-        ("net_power", "law: mean net power [W]", law.net_power, "magma", (0, None), ""),
-        ("power_cov", "law: power CoV", law.power_cov.where(law.net_power > 0.05), "cividis", (0, 2), ""),
+        ("retention", "law: sync retention", law.retention, "viridis", (0, 1)),
+        ("net_power", "law: mean net power [W]", law.net_power, "magma", (0, None)),
+        ("power_cov", "law: power CoV", law.power_cov.where(law.net_power > 0.05), "cividis", (0, 2)),
         ("gain", f"law − {best_fixed} (site's best fixed): net power [W]",
-         law.net_power - mean.net_power.sel(strategy=best_fixed), "RdBu", "sym", ""),
-        ("validity", "significant pitch (worst strategy) [°]; hatched: outside the model",
-         np.degrees(motion_worst), "plasma", (0, 30), ""),
+         law.net_power - mean.net_power.sel(strategy=best_fixed), "RdBu", "sym"),
+        ("validity", "significant pitch or yaw, worst strategy [°]; hatched: outside the model",
+         np.degrees(motion_worst), "plasma", (0, 30)),
         ("hindsight_cc", "hindsight best constant c_c [N m s]", mean.coupling_cc.sel(strategy="hindsight"),
-         "viridis", (0, None), ""),
+         "viridis", (0, None)),
     ]
     occ = sc.fraction()
     xc, yc = np.meshgrid(grid.tp, grid.hs)
@@ -242,7 +242,7 @@ def plot(ds, grid, best_fixed: str, path: Path) -> list[Path]:
         else:
             vmin, vmax = lim
         mesh = ax.pcolormesh(x_edges, y_edges, values, cmap=cmap, vmin=vmin, vmax=vmax, shading="flat")
-        plt.colorbar(mesh, ax=ax, shrink=0.9)
+        plt.colorbar(mesh, ax=ax, shrink=0.9, pad=0.13)
         bad = np.asarray(invalid.transpose("hs", "tp").values, dtype=bool)
         for i, j in zip(*np.nonzero(bad), strict=True):
             ax.add_patch(Rectangle((x_edges[j], y_edges[i]), x_edges[j + 1] - x_edges[j], y_edges[i + 1] - y_edges[i],
@@ -266,7 +266,7 @@ def plot(ds, grid, best_fixed: str, path: Path) -> list[Path]:
         right.set_ylabel("Hs full scale [m]", fontsize=8)
 
     fig_all, axes = plt.subplots(2, 3, figsize=(17, 10))
-    for ax, (name, title, data, cmap, lim, _) in zip(axes.ravel(), panels, strict=True):
+    for ax, (name, title, data, cmap, lim) in zip(axes.ravel(), panels, strict=True):
         draw(ax, title, data, cmap, lim)
         fig, one = plt.subplots(figsize=(6.4, 5.0))
         draw(one, title, data, cmap, lim)

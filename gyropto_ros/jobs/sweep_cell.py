@@ -214,8 +214,9 @@ def run_cell(cell: Cell) -> dict:
 def hindsight_best_constant(cell: Cell, fixed: dict, run=run_cell) -> dict:
     """The best constant c_c for this sea with the sea known: the fixed-set run of highest net power
     (``fixed``: {c_c: result}), refined by a golden-section search on log c_c between its neighbours in the set
-    with ``cell.search[1]`` more runs (``run(cell.fixed(cc))``). Returns the best run's result with its
-    ``coupling_cc`` and the c_c tried (``tried``: "c_c:net power" pairs)."""
+    with ``cell.search[1]`` more runs (``run(cell.fixed(cc))``); no refinement when no fixed c_c makes net
+    power (nothing to refine). Returns the best run's result with its ``coupling_cc`` and the c_c tried
+    (``tried``: "c_c:net power" pairs)."""
     ccs = sorted(fixed)
     tried = {cc: fixed[cc] for cc in ccs}
     best = max(ccs, key=lambda cc: fixed[cc]["net_power"])
