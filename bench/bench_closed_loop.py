@@ -64,17 +64,17 @@ TICK = os.sysconf("SC_CLK_TCK")
 # ---- the probe (a child process) ------------------------------------------------------------------------
 def role_probe(out: Path) -> int:
     """Take joint_states and cc_command with their message info, and the nodes' last diagnostics; on SIGINT
-    write them to ``out`` (JSON)."""
+    write them to ``out`` (JSON). It exits the way the nodes do (``run_node``): the signal ends the spin
+    between callbacks, so a stop can never land inside a take and lose what was gathered."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Float64
 
     from gyropto_ros.io import contract
+    from gyropto_ros.io.node_support import run_node
     from gyropto_ros.io.wait import NodePump
 
-    rclpy.init()
-    node = rclpy.create_node("bench_probe", namespace=contract.NAMESPACE)
     js: list[tuple[int, int, float]] = []  # (source ns, received ns, stamp s)
     cc: list[tuple[int, int]] = []  # (source ns, received ns)
     diagnostics: dict[str, dict] = {}
@@ -90,15 +90,21 @@ def role_probe(out: Path) -> int:
         for s in msg.status:
             diagnostics.setdefault(s.name, {}).update({kv.key: kv.value for kv in s.values})
 
-    node.create_subscription(JointState, contract.JOINT_STATES, on_joint_states, contract.MEASUREMENT_SUBSCRIBE)
-    node.create_subscription(Float64, contract.CC_COMMAND, on_command, contract.COMMAND)
-    node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diagnostics, contract.DIAGNOSTICS_QOS)
+    def build():
+        node = rclpy.create_node("bench_probe", namespace=contract.NAMESPACE)
+        node.create_subscription(JointState, contract.JOINT_STATES, on_joint_states,
+                                 contract.MEASUREMENT_SUBSCRIBE)
+        node.create_subscription(Float64, contract.CC_COMMAND, on_command, contract.COMMAND)
+        node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diagnostics, contract.DIAGNOSTICS_QOS)
+        return node
+
+    def spin(node, stop):
+        NodePump(node, stop=stop).spin()  # as lean as the nodes it watches: less of the 2 cores taken from them
+
     try:
-        NodePump(node).spin()  # as lean as the nodes it watches: less of the 2 cores taken from them
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    out.write_text(json.dumps({"joint_states": js, "cc_command": cc, "diagnostics": diagnostics}))
-    return 0
+        return run_node(build, spin=spin)
+    finally:
+        out.write_text(json.dumps({"joint_states": js, "cc_command": cc, "diagnostics": diagnostics}))
 
 
 # ---- the contract's message pattern without computation (the floor of any lockstep loop of it) -----------
@@ -328,6 +334,9 @@ def run_loop(mode: str, duration: float, warmup: float, logs: Path, record: bool
               "periods_per_s": (sim1 - sim0) * CONTROL_RATE / wall, "real_time_factor": (sim1 - sim0) / wall,
               "cpu_percent_of_core": cpu_percent(cpu0, cpu1, wall)}
     if probe:
+        if not probe_out.exists():
+            raise RuntimeError(f"{tag}: the probe wrote no {probe_out.name}: "
+                               f"{(logs / f'probe_{tag}.log').read_text()[-2000:]}")
         result.update(analyse_probe(json.loads(probe_out.read_text()), warmup, t_end))
         c = json.loads(canary_out.read_text())
         stalls = [dt for _, dt in c["overruns"]]
