@@ -203,3 +203,33 @@ def test_outputs_carry_units_and_the_annual_energy_is_power_times_occurrence_tim
     assert m.capture_width.attrs["units"] == "m"
     assert (tmp_path / "envelope.png").stat().st_size > 10_000 and (tmp_path / "envelope_gain.png").exists()
     assert "boom" in (tmp_path / "summary.md").read_text()
+
+
+def test_an_interrupted_sweep_closes_its_cluster_and_exits_130_without_a_traceback(monkeypatch, capsys):
+    import argparse
+
+    from gyropto_ros.jobs import sweep
+
+    closed = []
+
+    class FakeCluster:
+        def close(self):
+            closed.append("cluster")
+
+    class FakeClient:
+        cluster = FakeCluster()
+
+        def close(self):
+            closed.append("client")
+
+    def interrupted(cells, client, cache, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(sweep, "missing_modules", lambda: [])
+    monkeypatch.setattr(sweep, "start_client", lambda scheduler, workers: FakeClient())
+    monkeypatch.setattr(sweep, "execute", interrupted)
+    p = argparse.ArgumentParser()
+    sweep.add_arguments(p)
+    assert sweep.run(p.parse_args(["--preset", "small", "--no-progress"])) == 130
+    assert closed == ["client", "cluster"]
+    assert "Traceback" not in capsys.readouterr().err

@@ -166,6 +166,24 @@ def _error(future) -> str:
     return f"{type(exc).__name__}: {exc}" + (f"\n{tb}" if tb else "")
 
 
+EXIT_INTERRUPTED = 130  # as a shell reports a process ended by SIGINT
+
+
+def close_client(client, own_cluster: bool, quiet: bool = False) -> None:
+    """Close ``client`` (its futures are released with it) and the embedded cluster if it is ours. ``quiet``:
+    Dask's own logs of tasks cancelled mid-flight are left out (they are expected after an interrupt)."""
+    import logging
+
+    if quiet:
+        logging.getLogger("distributed").setLevel(logging.CRITICAL + 1)
+    try:
+        client.close()
+        if own_cluster and client.cluster is not None:
+            client.cluster.close()
+    except KeyboardInterrupt:  # a second Ctrl-C while closing: the processes go with ours
+        pass
+
+
 def execute(cells: list[Cell], client, cache: CellCache, runner=run_cell, hindsight=hindsight_best_constant,
             retries: int = 1, progress: bool = True, log=print) -> tuple[dict, dict]:
     """Run the cells not in ``cache`` on ``client``; store each result in the cache as it arrives.
@@ -220,8 +238,7 @@ def execute(cells: list[Cell], client, cache: CellCache, runner=run_cell, hindsi
                 results[c] = r
             bar.update(1)
             f.release()
-    except KeyboardInterrupt:
-        client.cancel(list(futures))
+    except KeyboardInterrupt:  # the futures go with the client (``run`` closes it)
         log(f"[sweep] interrupted: {len(results) - cached} new cells are in the cache; run again to resume")
         raise
     finally:
@@ -285,10 +302,10 @@ def run(args) -> int:
         print(f"[sweep] {args.preset}: {len(grid.hs)} × {len(grid.tp)} seas × {len(seeds)} seeds × "
               f"{len(config.fixed_cc) + 2} strategies, {duration:g} s each, on {client}")
         results, failures = execute(cells, client, cache, retries=args.retries, progress=not args.no_progress)
-    finally:
-        client.close()
-        if client.cluster is not None and not args.scheduler:
-            client.cluster.close()
+    except KeyboardInterrupt:  # execute said what is kept; no traceback for a Ctrl-C
+        close_client(client, own_cluster=not args.scheduler, quiet=True)
+        return EXIT_INTERRUPTED
+    close_client(client, own_cluster=not args.scheduler)
     seconds = time.perf_counter() - t0
     from gyropto_ros.jobs.envelope import write_outputs
 
