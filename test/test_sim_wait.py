@@ -157,7 +157,9 @@ def test_a_signal_wakes_a_waiting_pump_at_once_and_stops_it_between_callbacks(si
     from gyropto_ros.io.stop import StopRequest, StopRequested
     from gyropto_ros.io.wait import NodePump, SubscriptionPump
 
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}  # SIG_IGN under nohup or `cmd &`
     stop = StopRequest()
+    assert signal.getsignal(signal.SIGINT) is not before[signal.SIGINT], "the stop request took SIGINT over"
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node("stop_test", context=ctx)
@@ -179,7 +181,7 @@ def test_a_signal_wakes_a_waiting_pump_at_once_and_stops_it_between_callbacks(si
         stop.close()
         node.destroy_node()
         rclpy.shutdown(context=ctx)
-    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
+    assert {s: signal.getsignal(s) for s in before} == before  # restored, whatever they were
 
 
 def test_node_pump_runs_a_queued_message_before_a_timer_due_in_the_same_wake_up():
