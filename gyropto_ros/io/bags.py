@@ -1,4 +1,5 @@
-"""rosbag2 bags (version 9, MCAP storage, offered QoS in the metadata), written and read with ``rosbags``.
+"""rosbag2 bags as a Jazzy recorder writes them (version 9, MCAP storage, offered QoS and type hashes in the
+metadata and the MCAP channels: ``io/bag_format.py``), written on ``rosbags``' MCAP writer and read with ``rosbags``.
 
 Generic over message types: messages stay serialized CDR end to end (the recorder subscribes raw, the
 player publishes raw bytes); a type's definition comes from rosbags' Jazzy typestore, or from the
@@ -29,10 +30,10 @@ from rclpy.qos import (
 from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
 
 from gyropto_ros.config import ConfigError
-from gyropto_ros.io import contract
+from gyropto_ros.io import bag_format, contract
 
-BAG_VERSION = 9
-STORAGE = "mcap"
+BAG_VERSION = bag_format.VERSION
+STORAGE = bag_format.STORAGE_IDENTIFIER
 # what the recorder takes when no `topics` are given: fnmatch patterns of absolute names
 DEFAULT_TOPICS = (contract.NAMESPACE + "/*", contract.DIAGNOSTICS, contract.CLOCK)
 RECORD_DEPTH = 10000  # per topic: the recorder may fall behind for seconds on a shared machine and catch up
@@ -73,20 +74,30 @@ _HISTORY = {HistoryPolicy.KEEP_LAST: QosHistory.KEEP_LAST, HistoryPolicy.KEEP_AL
 _LIVELINESS = {LivelinessPolicy.AUTOMATIC: QosLiveliness.AUTOMATIC,
                LivelinessPolicy.MANUAL_BY_TOPIC: QosLiveliness.MANUAL_BY_TOPIC,
                LivelinessPolicy.SYSTEM_DEFAULT: QosLiveliness.SYSTEM_DEFAULT}
-_INFINITE_NS = 0x7FFFFFFFFFFFFFFF  # rmw's "infinite" duration
 
 
 def _to_time(d: Duration) -> QosTime:
+    """A QoS duration; rmw's infinite (INT64_MAX ns, what discovery reports for "not set") in Jazzy's form."""
     ns = d.nanoseconds
-    if ns >= _INFINITE_NS or ns < 0:
-        return QosTime(0x7FFFFFFF, 0xFFFFFFFF)  # how rosbag2 writes "infinite"
-    return QosTime(ns // 1_000_000_000, ns % 1_000_000_000)
+    t = bag_format.duration(bag_format.INT64_MAX if ns < 0 else ns)
+    return QosTime(t["sec"], t["nsec"])
 
 
 def _from_time(t: QosTime) -> Duration:
-    if t.sec >= 0x7FFFFFFF:
-        return Duration(nanoseconds=0)  # 0 = infinite (unset) in rclpy
+    if bag_format.is_infinite(t.sec, t.nsec):
+        return Duration(nanoseconds=0)  # 0 = unspecified in rclpy: the middleware's default, infinite
     return Duration(seconds=t.sec, nanoseconds=t.nsec)
+
+
+def _time_ns(t: QosTime) -> int:
+    return bag_format.INT64_MAX if bag_format.is_infinite(t.sec, t.nsec) else t.sec * 1_000_000_000 + t.nsec
+
+
+def qos_entry(qos: Qos) -> dict:
+    """A rosbags ``Qos`` as rosbag2 (version 9) writes it in metadata.yaml and the MCAP channel."""
+    return bag_format.qos_entry(qos.history.value, qos.depth, qos.reliability.value, qos.durability.value,
+                                _time_ns(qos.deadline), _time_ns(qos.lifespan), qos.liveliness.value,
+                                _time_ns(qos.liveliness_lease_duration), qos.avoid_ros_namespace_conventions)
 
 
 def qos_to_bag(profile: QoSProfile) -> Qos:
@@ -243,20 +254,71 @@ def type_definition(msgtype: str) -> tuple[str, str]:
 
 
 # ------------------------------------------------------------------------------------------- writing
+def _rosbag2_writer_class():
+    """rosbags' bag writer with the storage file, channel metadata and metadata.yaml of a Jazzy recorder
+    (``bag_format``); rosbags' own writes ``<bag>.mcap``, only ``offered_qos_profiles`` in a channel, its keys
+    sorted and ``ros_distro: rosbags``."""
+    from io import BytesIO
+
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.rosbag2.storage_mcap import Channel, McapWriter, write_channel, write_string
+
+    class Rosbag2McapStorage(McapWriter):
+        def __init__(self, path: Path, compression) -> None:
+            super().__init__(path, compression)  # writes the MCAP magic and header to <bag>/<bag>.mcap
+            self.bio.close()
+            self.path = self.path.rename(path / bag_format.storage_file_name(path))
+            self.bio = self.path.open("r+b")
+            self.bio.seek(0, 2)
+
+        def add_connection(self, connection, offered_qos_profiles: str) -> None:
+            qos = [qos_entry(q) for q in connection.ext.offered_qos_profiles]
+            metadata = BytesIO()
+            for key, value in ((bag_format.CHANNEL_QOS_KEY, bag_format.dump(qos) if qos else ""),
+                               (bag_format.CHANNEL_HASH_KEY, connection.digest)):
+                write_string(metadata, key)
+                write_string(metadata, value)
+            self.channels.append(Channel(connection.id, connection.msgtype, connection.topic,
+                                         connection.ext.serialization_format, metadata.getvalue()))
+            self.channel_stats[connection.id] = 0
+            write_channel(self.chunk.bio, self.channels[-1], self.schemas)
+
+    class Rosbag2Writer(Writer):
+        STORAGE_PLUGINS = {StoragePlugin.MCAP: Rosbag2McapStorage}
+
+        def __init__(self, path: Path, custom_data: dict[str, str] | None = None):
+            super().__init__(path, version=bag_format.VERSION, storage_plugin=StoragePlugin.MCAP)
+            self.custom_data = dict(custom_data or {})
+
+        def close(self) -> None:
+            storage, self.storage = self.storage, None
+            count = sum(self.counts.values())
+            topics = [bag_format.topic_information(c.topic, c.msgtype,
+                                                   [qos_entry(q) for q in c.ext.offered_qos_profiles],
+                                                   c.digest, self.counts[c.id]) for c in self.connections]
+            info = bag_format.metadata(storage.path.name, self.min_timestamp,
+                                       max(0, self.max_timestamp - self.min_timestamp), count, topics,
+                                       self.custom_data)
+            storage.close(self.version, bag_format.dump(info))
+            tmp = self.metapath.with_suffix(".yaml.tmp")
+            tmp.write_text(bag_format.metadata_file_text(info), "utf8")
+            tmp.replace(self.metapath)
+
+    return Rosbag2Writer
+
+
 class BagWriter:
     """A rosbag2 bag being written: ``add_topic`` once per topic, then ``write`` serialized messages;
     ``close`` writes the index and metadata.yaml (a bag without it is unreadable: always close)."""
 
-    def __init__(self, path: str | Path):
-        from rosbags.rosbag2 import StoragePlugin, Writer, WriterError
+    def __init__(self, path: str | Path, custom_data: dict[str, str] | None = None):
+        from rosbags.rosbag2 import WriterError
 
         self.path = Path(path)
         if self.path.exists():
             raise BagError(f"bag {self.path}: exists already; not overwriting it (choose another output)")
         try:
-            self._writer = Writer(self.path, version=BAG_VERSION, storage_plugin=StoragePlugin.MCAP)
-            # a map, never null: rosbag2's reader expects custom_data to be one
-            self._writer.set_custom_data("writer", "gyropto_ros.io.bags (rosbags)")
+            self._writer = _rosbag2_writer_class()(self.path, custom_data)
             self._writer.open()
         except (WriterError, OSError) as exc:
             raise BagError(f"bag {self.path}: cannot create it ({_one_line(exc)})") from None
