@@ -1,13 +1,15 @@
 """bag_play: publish a rosbag2 bag's messages (serialized, any type) with their recorded QoS.
 
-Parameters:
+Parameters (``config/bag_play.yaml``, schema ``parameters.PLAY``; names relative to the node's namespace, as
+a topic name is: ``-r __ns:=/rig1`` plays ``joint_states`` of the bag's ``/rig1``):
 - ``bag``: the bag folder (required).
 - ``rate``: time scale of the original timing (2.0 = twice as fast); ``as_fast_as_possible``: no
   timing. DDS has no flow control a player can use (a reliable writer's "all acknowledged" waits for a
   heartbeat, ~3 s across processes, and an ack does not mean the reader's callback took it), so a
   subscriber needs a queue as deep as the bag, or use the handshake below, which is flow control.
 - ``start_offset`` [s] from the bag's start; ``topics``: fnmatch patterns of the topics to play
-  (relative names resolve in ``/gyropto``); ``remap``: ``["from:=to", ...]``.
+  (relative ones resolve in the node's namespace; ``/*``, the default, is every topic); ``remap``:
+  ``["from:=to", ...]``.
 - ``clock``: publish ``/clock`` from the bag's stamps (the recorded ``/clock`` is then not replayed).
 - ``wait_for_subscribers`` [s]: before playing, wait up to this long until every played topic has a
   subscriber (0: do not wait); then ``delay`` [s] more, so the subscribers' side of discovery settles
@@ -31,7 +33,8 @@ from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 
-from gyropto_ros.config import ConfigError
+from gyropto_ros import parameters
+from gyropto_ros.config import ConfigError, ros_parameters
 from gyropto_ros.io import bags, contract
 from gyropto_ros.io.node_support import declare, run_node
 
@@ -41,32 +44,14 @@ EXIT_BAG_ERROR = 3
 class BagPlayNode(Node):
     def __init__(self):
         super().__init__("bag_play", namespace=contract.NAMESPACE)
-        p = declare(self, {
-            "bag": "",
-            "rate": 1.0,
-            "as_fast_as_possible": False,
-            "start_offset": 0.0,
-            "topics": ["*"],
-            "remap": [""],
-            "clock": False,
-            "wait_for_subscribers": 5.0,
-            "delay": 0.25,
-            "handshake_topic": "",
-            "handshake_reply": "",
-            "handshake_timeout": 1.0,
-            "handshake_output": "",
-        })
+        p = declare(self, ros_parameters(parameters.PARAMETER_FILES["bag_play"], "bag_play"), parameters.PLAY)
         if not p["bag"]:
             raise ConfigError("parameter 'bag' of bag_play: required (the bag folder to play)")
-        if not p["rate"] > 0:
-            raise ConfigError(f"rate = {p['rate']} of bag_play: must be > 0")
-        for name in ("start_offset", "wait_for_subscribers", "delay", "handshake_timeout"):
-            if not p[name] >= 0:
-                raise ConfigError(f"{name} = {p[name]} of bag_play: must be >= 0 s")
+        namespace = self.get_namespace()
         self.p = p
-        self.remaps = bags.parse_remaps(p["remap"])
+        self.remaps = bags.parse_remaps(p["remap"], namespace)
         info = bags.bag_info(p["bag"])  # unreadable or corrupt bag: BagError, a refusal to start
-        self.played = bags.select_topics(list(info.topics), p["topics"])
+        self.played = bags.select_topics(list(info.topics), p["topics"], namespace)
         if p["clock"]:
             self.played = [t for t in self.played if t != contract.CLOCK]
         if not self.played:
@@ -77,13 +62,13 @@ class BagPlayNode(Node):
             self.publishers_by_topic[topic] = self.create_publisher(
                 bags.message_class(t.msgtype), self.remaps.get(topic, topic), bags.playback_qos(t.offered_qos))
         self.clock = self.create_publisher(Clock, contract.CLOCK, contract.CLOCK_QOS) if p["clock"] else None
-        self.handshake_topic = contract.absolute(p["handshake_topic"]) if p["handshake_topic"] else ""
+        self.handshake_topic = contract.absolute(p["handshake_topic"], namespace) if p["handshake_topic"] else ""
         self.replies = 0
         self.reply_writer = None
         if self.handshake_topic:
             if not p["handshake_reply"]:
                 raise ConfigError("handshake_reply of bag_play: required with handshake_topic (the reply topic)")
-            reply = contract.absolute(p["handshake_reply"])
+            reply = contract.absolute(p["handshake_reply"], namespace)
             reply_type = info.topics[reply].msgtype if reply in info.topics else self._graph_type(reply)
             reply_qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
             if p["handshake_output"]:

@@ -1,12 +1,13 @@
 """bag_record: record topics to a rosbag2 bag (version 9, MCAP, offered QoS in the metadata).
 
-Parameters: ``output`` (bag folder; refused if it exists), ``topics`` (fnmatch patterns of names;
-relative names resolve in ``/gyropto``; default every ``/gyropto`` topic, ``/diagnostics`` and
-``/clock``), ``discovery_period`` [s], ``diagnostics_period`` [s]. The contract's topics are subscribed at
-start-up with the contract's QoS; other topics as they appear, with a QoS that matches their publishers'
-offers (a contract topic is subscribed again if a publisher offers less, e.g. best effort). Raw
-subscriptions: serialized CDR, any type. Stamps are the receive time (sim time when ``use_sim_time`` is
-true). SIGINT closes the bag cleanly.
+Parameters (``config/bag_record.yaml``, schema ``parameters.RECORD``, all read-only, served by the loop):
+``output`` (bag folder; refused if it exists), ``topics`` (fnmatch patterns of names; relative names resolve in
+the node's namespace; default every topic of its namespace, ``/diagnostics`` and ``/clock``),
+``discovery_period`` [s], ``diagnostics_period`` [s]. The contract's topics are subscribed at start-up with the
+contract's QoS (their names resolved and remapped as the node's own: ``-r /clock:=/rig1/clock`` records
+``/rig1/clock``); other topics as they appear, with a QoS that matches their publishers' offers (a contract
+topic is subscribed again if a publisher offers less, e.g. best effort). Raw subscriptions: serialized CDR,
+any type. Stamps are the receive time (sim time when ``use_sim_time`` is true). SIGINT closes the bag cleanly.
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ from datetime import datetime, timezone
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rclpy.node import Node
 
-from gyropto_ros.config import ConfigError
+from gyropto_ros import parameters
+from gyropto_ros.config import ros_parameters
 from gyropto_ros.io import bags, contract
 from gyropto_ros.io.node_support import declare, diagnostic_array, run_node, status
 from gyropto_ros.io.wait import subscription_pump
@@ -25,16 +27,9 @@ from gyropto_ros.io.wait import subscription_pump
 
 class BagRecordNode(Node):
     def __init__(self):
-        # no parameter services: the recorder's loop serves only subscriptions (``spin`` below)
-        super().__init__("bag_record", namespace=contract.NAMESPACE, start_parameter_services=False)
-        p = declare(self, {
-            "output": "",
-            "topics": list(bags.DEFAULT_TOPICS),
-            "discovery_period": 0.1,
-            "diagnostics_period": 1.0,
-        })
-        if not p["discovery_period"] > 0 or not p["diagnostics_period"] > 0:
-            raise ConfigError("discovery_period and diagnostics_period of bag_record: must be > 0 s")
+        super().__init__("bag_record", namespace=contract.NAMESPACE)  # -r __ns:=/rig1 moves it
+        p = declare(self, ros_parameters(parameters.PARAMETER_FILES["bag_record"], "bag_record"), parameters.RECORD)
+        self.namespace = self.get_namespace()
         output = p["output"] or datetime.now(timezone.utc).strftime("gyropto_%Y%m%d_%H%M%S")
         self.patterns = list(p["topics"])
         self.use_sim_time = self.get_parameter("use_sim_time").value
@@ -48,9 +43,10 @@ class BagRecordNode(Node):
         self.get_logger().info(f"recording {self.patterns} to {self.writer.path}")
         # contract topics are subscribed at once with the contract's QoS: nothing is lost while a node that
         # publishes from its first moment is being discovered
-        known = {contract.absolute(t): msgtype for t, msgtype in contract.TOPIC_TYPES.items()}
-        for topic in bags.select_topics(list(known), self.patterns):
-            self.subscribe(topic, known[topic], bags.recording_qos([bags.CONTRACT_OFFERS[topic]]))
+        self.contract_offers = {self.resolve_topic_name(t): contract.publisher_qos(t) for t in contract.TOPICS}
+        known = {self.resolve_topic_name(t): msgtype for t, msgtype in contract.TOPIC_TYPES.items()}
+        for topic in bags.select_topics(list(known), self.patterns, self.namespace):
+            self.subscribe(topic, known[topic], bags.recording_qos([self.contract_offers[topic]]))
         self.discover()
 
     def subscribe(self, topic: str, msgtype: str, qos) -> None:
@@ -74,7 +70,7 @@ class BagRecordNode(Node):
         when none is known yet). False if its type cannot be described."""
         if self.writer.has_topic(topic):
             return True
-        contract_offer = [bags.CONTRACT_OFFERS[topic]] if topic in bags.CONTRACT_OFFERS else []
+        contract_offer = [self.contract_offers[topic]] if topic in self.contract_offers else []
         offers = [i.qos_profile for i in publishers] or contract_offer
         type_hash = str(publishers[0].topic_type_hash) if publishers else None
         try:
@@ -87,7 +83,7 @@ class BagRecordNode(Node):
 
     def discover(self):
         names_types = dict(self.get_topic_names_and_types())
-        for topic in bags.select_topics(list(names_types), self.patterns):
+        for topic in bags.select_topics(list(names_types), self.patterns, self.namespace):
             if topic in self.skipped:
                 continue
             publishers = self.get_publishers_info_by_topic(topic)

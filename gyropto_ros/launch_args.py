@@ -11,10 +11,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from gyropto_ros.parameters import PARAMETER_FILES  # noqa: F401 - each node's config/ file, for the launch file
 from gyropto_ros.waves import sea_state_names
 
 LOG_LEVELS = ("debug", "info", "warn", "error", "fatal")
-PARAMETER_FILES = {"wave_node": "wave.yaml", "sim_node": "sim.yaml", "controller_node": "controller.yaml"}
 
 
 @dataclass(frozen=True)

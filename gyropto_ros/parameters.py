@@ -258,8 +258,40 @@ WAVE = (
     Param("diagnostics_period", "/diagnostics period, wall time", "s", gt=0),
 )
 
-NODES = {"controller_node": CONTROLLER, "sim_node": SIM, "wave_node": WAVE}
-DEFAULTS = {"controller_node": "controller.yaml", "sim_node": "sim.yaml", "wave_node": "wave.yaml"}  # config/
+# ---- bag_record, bag_play ------------------------------------------------------------------------------------
+RECORD = (
+    Param("output", 'bag folder; "" = gyropto_<UTC time>; an existing one is refused'),
+    Param("topics", "fnmatch patterns of the topics to record (`*` crosses `/`); relative ones resolve in the "
+          "node's namespace: `*` is every topic of it"),
+    Param("discovery_period", "how often the graph is searched for new matching topics", "s", gt=0),
+    Param("diagnostics_period", "/diagnostics period (the counts per topic), wall time", "s", gt=0),
+)
+
+PLAY = (
+    Param("bag", "the bag folder (required)"),
+    Param("rate", "time scale of the recorded timing (2.0 = twice as fast)", gt=0),
+    Param("as_fast_as_possible", "no timing: published back to back"),
+    Param("start_offset", "skip this much of the bag's start", "s", ge=0),
+    Param("topics", "fnmatch patterns of the topics to play; relative ones resolve in the node's namespace, "
+          "`/*` is every topic"),
+    Param("remap", '`["from:=to", ...]`; relative names resolve in the node\'s namespace; quote each rule on '
+          "the command line"),
+    Param("clock", "publish /clock from the bag's stamps before each message (the recorded /clock is then not "
+          "replayed)"),
+    Param("wait_for_subscribers", "wait up to this long until every played topic has a subscriber", "s", ge=0),
+    Param("delay", "then this much more, so discovery settles on the subscribers' side too", "s", ge=0),
+    Param("handshake_topic", "lockstep replay: after each message on this topic (its name in the bag) wait for "
+          'one on handshake_reply; "" = none'),
+    Param("handshake_reply", "the reply topic (e.g. coupling/cc_command)"),
+    Param("handshake_timeout", "wait for a reply up to this long (timeouts are counted)", "s", ge=0),
+    Param("handshake_output", 'a bag folder to write every reply into; "" = none'),
+)
+
+NODES = {"controller_node": CONTROLLER, "sim_node": SIM, "wave_node": WAVE, "bag_record": RECORD, "bag_play": PLAY}
+# each executable's parameter file in config/: its defaults (``ros2 run`` without a params file), what the
+# launch file, the closed loop and the docs tables take
+PARAMETER_FILES = {"controller_node": "controller.yaml", "sim_node": "sim.yaml", "wave_node": "wave.yaml",
+                   "bag_record": "bag_record.yaml", "bag_play": "bag_play.yaml"}
 
 
 # ---- the tables of docs/interfaces.md -------------------------------------------------------------------------
@@ -271,7 +303,7 @@ def node_table(node: str) -> str:
     """The parameter table of ``node``, defaults from its ``config/`` file."""
     from gyropto_ros.config import ros_parameters
 
-    return markdown_table(NODES[node], ros_parameters(DEFAULTS[node], node))
+    return markdown_table(NODES[node], ros_parameters(PARAMETER_FILES[node], node))
 
 
 def render_docs(text: str) -> str:

@@ -225,3 +225,37 @@ def test_handshake_replays_lockstep_into_a_slow_shallow_subscriber_without_loss(
     assert proc.returncode == 0, log
     assert seen == [float(k) for k in range(N)], log
     assert "0 handshake timeouts" in log, log
+
+
+def test_in_a_namespace_relative_names_resolve_there(bag_context, tmp_path):
+    """``-r __ns:=/rig7``: ``topics:=[generator/power]`` and the remap name /rig7's topics, not /gyropto's."""
+    from rclpy.node import Node
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64
+
+    from gyropto_ros.io import bags, contract
+
+    bag = tmp_path / "two_devices"
+    w = bags.BagWriter(bag)
+    for device in ("/rig7", "/gyropto"):
+        w.add_topic(f"{device}/generator/power", "std_msgs/msg/Float64", [contract.MEASUREMENT_PUBLISH])
+    for k in range(20):
+        w.write("/rig7/generator/power", T0 + k * 10_000_000, serialize_message(Float64(data=float(k))))
+        w.write("/gyropto/generator/power", T0 + k * 10_000_000 + 1, serialize_message(Float64(data=-1.0)))
+    w.close()
+    node = Node("ns_receiver", context=bag_context)
+    rx = Receiver(node, "/rig7/replayed", Float64)
+    stray = Receiver(node, "/gyropto/replayed", Float64)
+    proc = start("bag_play", "--ros-args", "-r", "__ns:=/rig7", "-p", f"bag:={bag}", "-p", "as_fast_as_possible:=true",
+                 "-p", "topics:=[generator/power]", "-p", "remap:=['generator/power:=replayed']", log_dir=tmp_path)
+    try:
+        assert spin_until(node, lambda: len(rx.values) >= 20 or proc.poll() not in (None, 0), 30.0), \
+            (tmp_path / "bag_play.log").read_text()
+        spin_until(node, lambda: proc.poll() is not None, 30.0)
+    finally:
+        if proc.poll() is None:
+            interrupt(proc)
+        node.destroy_node()
+    assert proc.returncode == 0, (tmp_path / "bag_play.log").read_text()
+    assert rx.values == [float(k) for k in range(20)]
+    assert stray.values == []

@@ -222,3 +222,83 @@ def test_best_effort_rig_driver_on_a_contract_topic_is_recorded(bag_context, tmp
     assert info.count >= 98, info.count  # best effort on localhost at 100 Hz: next to nothing lost
     assert info.offered_qos[0].reliability == QosReliability.BEST_EFFORT
     assert "subscribing again" in (tmp_path / "bag_record.log").read_text()
+
+
+def test_the_offers_are_stored_as_a_jazzy_recorder_stores_discovered_ones(recorded):
+    """What discovery reports of an rclpy publisher: history and depth unknown, durations it did not set infinite
+    (RMW_DURATION_INFINITE, not Foxy's 2147483647/4294967295), policies by name; in metadata.yaml and in the
+    MCAP channel alike."""
+    from test_bag_format import mcap_channels
+
+    from gyropto_ros.io import contract
+
+    bag = recorded[0]
+    raw = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    by_topic = {t["topic_metadata"]["name"]: t["topic_metadata"] for t in raw["topics_with_message_count"]}
+    topic = contract.absolute(contract.JOINT_STATES)
+    infinite = {"sec": 9223372036, "nsec": 854775807}
+    expected = {"history": "unknown", "depth": 0, "reliability": "reliable", "durability": "volatile",
+                "deadline": infinite, "lifespan": infinite, "liveliness": "automatic",
+                "liveliness_lease_duration": infinite, "avoid_ros_namespace_conventions": False}
+    assert by_topic[topic]["offered_qos_profiles"] == [expected]
+    assert raw["relative_file_paths"] == ["bag_0.mcap"] and raw["ros_distro"]
+    _, channel = mcap_channels(bag / "bag_0.mcap")[topic]
+    assert yaml.safe_load(channel["offered_qos_profiles"]) == [expected]
+    assert channel["topic_type_hash"] == by_topic[topic]["type_description_hash"]
+
+
+def _call(node, srv_type, name, request, timeout=10.0):
+    client = node.create_client(srv_type, name)
+    try:
+        assert spin_until(node, client.service_is_ready, timeout), f"{name} is not served"
+        future = client.call_async(request)
+        assert spin_until(node, future.done, timeout), f"{name} did not answer"
+        return future.result()
+    finally:
+        node.destroy_client(client)
+
+
+def test_in_a_namespace_it_records_that_namespace_and_serves_its_parameters(bag_context, tmp_path):
+    """``-r __ns:=/rig7`` and no ``topics``: /rig7's topics are recorded, another device's are not; the
+    parameters are served, described from the schema and read-only."""
+    from rcl_interfaces.msg import Parameter, ParameterValue
+    from rcl_interfaces.srv import DescribeParameters, GetParameters, SetParameters
+    from rclpy.node import Node
+    from std_msgs.msg import Float64
+
+    from gyropto_ros.io import bags, contract
+
+    node = Node("two_devices", context=bag_context)
+    ours = node.create_publisher(Float64, "/rig7/generator/power", contract.MEASUREMENT_PUBLISH)
+    other = node.create_publisher(Float64, "/rig8/generator/power", contract.MEASUREMENT_PUBLISH)
+    bag = tmp_path / "bag"
+    proc = start("bag_record", "--ros-args", "-r", "__ns:=/rig7", "-p", f"output:={bag}", log_dir=tmp_path)
+    log = tmp_path / "bag_record.log"
+    try:
+        assert spin_until(node, lambda: ours.get_subscription_count() > 0, 20.0), log.read_text()
+        got = _call(node, GetParameters, "/rig7/bag_record/get_parameters",
+                    GetParameters.Request(names=["topics", "discovery_period"]))
+        assert list(got.values[0].string_array_value) == ["*", "/diagnostics", "/clock"]
+        assert got.values[1].double_value == 0.1
+        described = _call(node, DescribeParameters, "/rig7/bag_record/describe_parameters",
+                          DescribeParameters.Request(names=["discovery_period"])).descriptors[0]
+        assert described.read_only and "[s]" in described.description
+        assert described.floating_point_range[0].from_value == 0.0
+        refused = _call(node, SetParameters, "/rig7/bag_record/set_parameters", SetParameters.Request(
+            parameters=[Parameter(name="discovery_period", value=ParameterValue(type=3, double_value=0.5))]))
+        assert not refused.results[0].successful
+        for k in range(20):
+            ours.publish(Float64(data=float(k)))
+            other.publish(Float64(data=-1.0))
+            spin_until(node, lambda: False, 0.01)
+        spin_until(node, lambda: False, 0.5)  # a discovery period or more: the other device's topic is seen too
+        code, _ = interrupt(proc, timeout=10.0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        node.destroy_node()
+    assert code == 0, log.read_text()
+    topics = bags.bag_info(bag).topics
+    assert topics["/rig7/generator/power"].count == 20
+    assert "/rig8/generator/power" not in topics
+    assert all(t.startswith("/rig7/") or t in ("/diagnostics", "/clock") for t in topics), sorted(topics)

@@ -24,7 +24,7 @@ def names(schema) -> set[str]:
 def test_the_schema_names_exactly_the_parameters_of_the_yaml(node):
     schema = parameters.NODES[node]
     derived = {p.name for p in schema if p.derived}
-    yaml = set(ros_parameters(parameters.DEFAULTS[node], node))
+    yaml = set(ros_parameters(parameters.PARAMETER_FILES[node], node))
     assert names(schema) - derived == yaml, (names(schema) - derived - yaml, yaml - names(schema))
     assert not derived & yaml  # a default comes from one place
     assert len(schema) == len(names(schema))  # no name twice
@@ -32,7 +32,7 @@ def test_the_schema_names_exactly_the_parameters_of_the_yaml(node):
 
 @pytest.mark.parametrize("node", sorted(parameters.NODES))
 def test_every_default_lies_in_its_range(node):
-    parameters.check(parameters.NODES[node], ros_parameters(parameters.DEFAULTS[node], node), node)
+    parameters.check(parameters.NODES[node], ros_parameters(parameters.PARAMETER_FILES[node], node), node)
 
 
 def test_the_controller_schema_is_the_node_shell_and_every_controller_config_field():

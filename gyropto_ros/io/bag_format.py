@@ -132,8 +132,9 @@ def metadata(storage_file: str, start_ns: int, duration_ns: int, message_count: 
 
 
 def metadata_file_text(info: dict) -> str:
-    """metadata.yaml: ``info`` under ``rosbag2_bagfile_information``."""
-    return dump({METADATA_ROOT: info}) + "\n"
+    """metadata.yaml: ``info`` under ``rosbag2_bagfile_information`` (yaml-cpp's stream output: no newline at
+    the end)."""
+    return dump({METADATA_ROOT: info})
 
 
 # ------------------------------------------------------------------------------ yaml-cpp's block style

@@ -34,23 +34,7 @@ from gyropto_ros.io import bag_format, contract
 
 BAG_VERSION = bag_format.VERSION
 STORAGE = bag_format.STORAGE_IDENTIFIER
-# what the recorder takes when no `topics` are given: fnmatch patterns of absolute names
-DEFAULT_TOPICS = (contract.NAMESPACE + "/*", contract.DIAGNOSTICS, contract.CLOCK)
 RECORD_DEPTH = 10000  # per topic: the recorder may fall behind for seconds on a shared machine and catch up
-
-# what the contract's publishers offer, by absolute topic: the recorder subscribes to these before any
-# publisher appears, so a node that starts publishing at once (the lockstep sim) loses nothing to discovery
-CONTRACT_OFFERS = {
-    contract.absolute(contract.WAVE_ELEVATION): contract.WAVE_STREAM,
-    contract.absolute(contract.WAVE_DESCRIPTION): contract.LATCHED,
-    contract.absolute(contract.JOINT_STATES): contract.MEASUREMENT_PUBLISH,
-    contract.absolute(contract.GENERATOR_POWER): contract.MEASUREMENT_PUBLISH,
-    contract.absolute(contract.CC_COMMAND): contract.COMMAND,
-    contract.absolute(contract.CONTROLLER_ESTIMATE): contract.MEASUREMENT_PUBLISH,
-    contract.absolute(contract.SIM_TRUTH): contract.MEASUREMENT_PUBLISH,
-    contract.DIAGNOSTICS: contract.DIAGNOSTICS_QOS,
-    contract.CLOCK: contract.CLOCK_QOS,
-}
 
 
 class BagError(ConfigError):
@@ -167,15 +151,17 @@ def playback_qos(offered: Sequence[Qos], depth: int = RECORD_DEPTH) -> QoSProfil
 
 
 # ------------------------------------------------------------------------------------- topic choice
-def select_topics(names: Iterable[str], patterns: Sequence[str]) -> list[str]:
-    """The names matching any pattern (fnmatch; relative patterns resolve in ``/gyropto``; ``*``
-    crosses ``/``), in their given order."""
-    full = [contract.absolute(p) if p and not any(c in p[:1] for c in "*?[") else p for p in patterns if p]
+def select_topics(names: Iterable[str], patterns: Sequence[str], namespace: str = contract.NAMESPACE) -> list[str]:
+    """The names matching any pattern (fnmatch; ``*`` crosses ``/``; a relative pattern resolves in
+    ``namespace``, as a relative topic name does: ``*`` is every topic of the namespace, ``/*`` every
+    topic), in their given order."""
+    full = [contract.absolute(p, namespace) for p in patterns if p]
     return [n for n in names if any(fnmatch.fnmatchcase(n, p) for p in full)]
 
 
-def parse_remaps(rules: Sequence[str]) -> dict[str, str]:
-    """``["from:=to", ...]`` → {absolute from: absolute to}; empty entries are ignored."""
+def parse_remaps(rules: Sequence[str], namespace: str = contract.NAMESPACE) -> dict[str, str]:
+    """``["from:=to", ...]`` → {absolute from: absolute to} (relative names resolve in ``namespace``); empty
+    entries are ignored."""
     out = {}
     for rule in rules:
         if not rule.strip():
@@ -183,7 +169,7 @@ def parse_remaps(rules: Sequence[str]) -> dict[str, str]:
         src, sep, dst = rule.partition(":=")
         if not sep or not src.strip() or not dst.strip():
             raise ConfigError(f"remap rule '{rule}': must read 'from:=to' (e.g. joint_states:=/rig/joint_states)")
-        out[contract.absolute(src.strip())] = contract.absolute(dst.strip())
+        out[contract.absolute(src.strip(), namespace)] = contract.absolute(dst.strip(), namespace)
     return out
 
 

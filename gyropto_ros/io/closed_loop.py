@@ -18,8 +18,7 @@ from typing import Mapping
 from gyropto_ros.config import config_path
 from gyropto_ros.io import contract
 from gyropto_ros.io.processes import interrupt, ros_arguments, start, wait_for_node
-
-PARAMETER_FILES = {"controller_node": "controller.yaml", "wave_node": "wave.yaml", "sim_node": "sim.yaml"}
+from gyropto_ros.parameters import PARAMETER_FILES
 # Start order for a lossless recording: the recorder, the controller, then the sim, which waits for the first
 # η sample re-sending /clock; once the recorder has that /clock it has discovered the sim's writers, and the
 # wave node (whose stream starts the sim) comes last.
