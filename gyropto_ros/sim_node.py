@@ -1,6 +1,6 @@
 """sim_node: the GyroPTO model on ROS 2, driven by the wave topic, in lockstep or in real time.
 
-A thin shell over ``gyropto_ros.model.sim_core.SimCore`` (docs/simulator.md): parameters (defaults from
+A thin shell over ``gyropto_ros.sim.SimCore`` (docs/simulator.md): parameters (defaults from
 ``config/sim.yaml`` and the device file) → ``SimConfig`` → ``build_core`` → subscriptions that hand η samples
 and ``c_c`` commands to the core → a loop owned by the main thread that integrates one control period at a
 time and publishes ``joint_states`` (measured, with the applied c_c as the ``coupling`` entry), ``sim/truth``,
@@ -28,7 +28,7 @@ from gyropto_ros.parameters import SIM
 from gyropto_ros.io.convert import stamp_seconds, time_msg
 from gyropto_ros.io.node_support import declare, log_at, publish_status, run_node
 from gyropto_ros.io.wait import subscription_pump
-from gyropto_ros.model.sim_core import NODE_KEY, SimConfig, build_core, parameter_defaults
+from gyropto_ros.sim import NODE_KEY, SimConfig, build_core, parameter_defaults
 
 BUSY_WAIT = 3e-4  # s: real time spins the last bit before a deadline instead of sleeping through it
 FIRST_WAVE_CLOCK_PERIOD = 0.5  # s wall: /clock is re-sent while waiting for the first η sample

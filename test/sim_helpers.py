@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gyropto_ros.model.sim_core import SimConfig, SimCore
+from gyropto_ros.sim import SimConfig, SimCore
 
 
 class ShiftConverter:

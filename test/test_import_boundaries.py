@@ -1,4 +1,5 @@
-"""The pure core never imports rclpy; the controller node never imports the simulator's code."""
+"""The pure core never imports rclpy; the controller node never imports the simulator's code (model, waves,
+sim)."""
 
 import ast
 import subprocess
@@ -8,7 +9,7 @@ from pathlib import Path
 import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "gyropto_ros"
-PURE = ["model", "waves", "control", "metrics.py", "config.py"]
+PURE = ["model", "waves", "control", "sim", "metrics.py", "config.py"]
 
 
 def imported_modules(path: Path) -> set[str]:
@@ -59,13 +60,14 @@ def internal_closure(start: str) -> set[str]:
 
 def test_controller_node_imports_neither_model_nor_waves_statically():
     reach = internal_closure("gyropto_ros.controller_node")
-    bad = sorted(m for m in reach if m.startswith(("gyropto_ros.model", "gyropto_ros.waves")))
+    bad = sorted(m for m in reach if m.startswith(("gyropto_ros.model", "gyropto_ros.waves", "gyropto_ros.sim.")))
     assert not bad, f"controller_node reaches {bad}"
 
 
 def test_controller_node_imports_neither_model_nor_waves_at_run_time():
     code = ("import sys, gyropto_ros.controller_node; "
-            "bad = sorted(m for m in sys.modules if m.startswith(('gyropto_ros.model', 'gyropto_ros.waves'))); "
+            "bad = sorted(m for m in sys.modules if m.startswith(('gyropto_ros.model', 'gyropto_ros.waves', "
+            "'gyropto_ros.sim.'))); "
             "print(bad); sys.exit(1 if bad else 0)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                        cwd=PKG.parent)

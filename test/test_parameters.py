@@ -10,7 +10,7 @@ import pytest
 from gyropto_ros import parameters
 from gyropto_ros.config import ConfigError, ros_parameters
 from gyropto_ros.control.config import NODE_KEYS, ControllerConfig
-from gyropto_ros.model.sim_core import SimConfig
+from gyropto_ros.sim.config import SimConfig
 
 DOCS = Path(__file__).resolve().parents[1] / "docs" / "interfaces.md"
 SENSOR_KEYS = {"encoder_counts", "position_noise", "velocity_noise", "sensor_seed"}

@@ -7,7 +7,8 @@ import pytest
 from sim_helpers import ShiftConverter, feed, make_core
 
 from gyropto_ros.config import ConfigError
-from gyropto_ros.model.sim_core import ERROR, OK, WARN, CouplingLimiter, SimConfig, WaveStream
+from gyropto_ros.sim import CouplingLimiter, SimConfig, WaveStream
+from gyropto_ros.sim.core import ERROR, OK, WARN
 
 PARAMS = dict(mode="lockstep", control_rate=200.0, physics_step=1e-3, dof=4, duration=0.0,
               device_file="gyropto.yaml", coupling_cc_min=0.0, coupling_cc_max=0.5, coupling_cc_initial=0.052,
@@ -212,8 +213,7 @@ def test_core_steps_agree_with_a_batch_simulate_of_the_same_samples_and_cc():
 
 
 def test_sample_measures_with_the_sensor_model_and_keeps_the_truth_clean():
-    core = make_core(sensor=__import__("gyropto_ros.model.sensors", fromlist=["x"]).SensorConfig(
-        (1024,) * 5, (0.0,) * 5, (0.05,) * 5, 3))
+    core = make_core(encoder_counts=(1024,) * 5, velocity_noise=(0.05,) * 5, sensor_seed=3)
     feed(core, 1.0)
     s = core.sample()
     res = 2 * math.pi / 1024

@@ -115,7 +115,7 @@ def test_lockstep_runs_of_the_same_seed_give_identical_joint_states(two_lockstep
 def test_lockstep_truth_agrees_with_a_batch_run_of_the_same_samples_and_cc(two_lockstep_runs):
     from gyropto_ros.model import (ElevationExcitation, GyroptoModel, load_device, load_hydrodynamics,
                                    simulate)
-    from gyropto_ros.model.sim_core import parameter_defaults
+    from gyropto_ros.sim.config import parameter_defaults
 
     defaults = parameter_defaults()
     device = load_device()

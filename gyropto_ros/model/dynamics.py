@@ -240,6 +240,23 @@ class GyroptoModel:
             return qd[..., 3]
         return self.device.gear_ratio * qd[..., 2]
 
+    def pto_efforts(self, x, coupling_cc: float) -> tuple[float, float, float]:
+        """(ring, spin_axis, flywheel) efforts [N m] at one state: the generalised PTO torques on ψ, θ and ϑ.
+
+        4-DOF: coupling torque M_c = c_c (ϑ̇ − N ψ̇); on the spin axis +M_c, on the ring N·M_c, on the flywheel
+        −M_c; the generator M_g = c_g ω_shaft brakes its shaft (−M_g on the flywheel, option A; −M_g on the
+        spin axis and −N·M_g on the ring, option B). 3-DOF (rigid): −M_g on spin axis and flywheel, −N·M_g on
+        the ring.
+        """
+        N = self.device.gear_ratio
+        mg = self.device.generator_cg * float(self.generator_speed(x))
+        if self.dof == 3:
+            return -N * mg, -mg, -mg
+        mc = float(self.coupling_torque(x, coupling_cc))
+        if self.generator_location == "flywheel":
+            return N * mc, mc, -mc - mg
+        return N * (mc - mg), mc - mg, -mc
+
     def generator_power(self, x):
         """Generator power P = c_g ω_shaft² [W] (works on one state or an array of states)."""
         return self.device.generator_cg * self.generator_speed(x) ** 2

@@ -120,6 +120,49 @@ class SpectralExcitation:
         return TabulatedExcitation(t, m1, m3, method=method)
 
 
+def hermite_slopes(t: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Slopes [per s] of the rows of ``values`` (n_signals, n ≥ 3) at the increasing times ``t``: second-order
+    finite differences, one-sided at the ends (``np.gradient(values, t, axis=1, edge_order=2)``; on a
+    uniform grid the interior ones are central differences)."""
+    h = np.diff(t)
+    a, b = h[:-1], h[1:]  # the step before and after each interior point
+    y = values
+    out = np.empty_like(y)
+    out[:, 1:-1] = (a * a * y[:, 2:] - b * b * y[:, :-2] + (b * b - a * a) * y[:, 1:-1]) / (a * b * (a + b))
+    a, b = h[0], h[1]
+    out[:, 0] = (-(2 * a + b) * b * y[:, 0] + (a + b) ** 2 * y[:, 1] - a * a * y[:, 2]) / (a * b * (a + b))
+    a, b = h[-2], h[-1]
+    out[:, -1] = (b * b * y[:, -3] - (a + b) ** 2 * y[:, -2] + (2 * b + a) * a * y[:, -1]) / (a * b * (a + b))
+    return out
+
+
+class Hermite:
+    """Piecewise cubic Hermite interpolation: the rows of ``values`` (n_signals, n ≥ 2) with ``slopes``
+    [per s] at the increasing ``nodes`` [s]. The one cubic rule of the project: batch tables and the
+    simulator's η stream both use it. Each interval is kept as its cubic in ``t − nodes[i]`` (Horner)."""
+
+    __slots__ = ("nodes", "coefficients")
+
+    def __init__(self, nodes: np.ndarray, values: np.ndarray, slopes: np.ndarray):
+        h = np.diff(nodes)
+        y0, y1 = values[:, :-1], values[:, 1:]
+        s0, s1 = slopes[:, :-1], slopes[:, 1:]
+        dy = (y1 - y0) / h
+        c2 = (3 * dy - 2 * s0 - s1) / h
+        c3 = (s0 + s1 - 2 * dy) / (h * h)
+        self.nodes = nodes
+        self.coefficients = np.vstack((c3, c2, s0, y0))  # (4 · n_signals, n − 1)
+
+    def __call__(self, t: np.ndarray) -> np.ndarray:
+        """Values (n_signals, len(t)) at the 1-D times ``t`` inside ``[nodes[0], nodes[-1]]``."""
+        nodes = self.nodes
+        i = np.minimum(np.maximum(np.searchsorted(nodes, t, side="right") - 1, 0), nodes.size - 2)
+        x = t - nodes.take(i)
+        c = self.coefficients.take(i, axis=1)
+        k = c.shape[0] // 4
+        return ((c[:k] * x + c[k:2 * k]) * x + c[2 * k:3 * k]) * x + c[3 * k:]
+
+
 class TabulatedExcitation:
     """Moments from a table: ``t`` [s] strictly increasing, ``m1``, ``m3`` [N m] at those times.
 
@@ -149,11 +192,21 @@ class TabulatedExcitation:
         self.t, self.m, self.method = t, m, method
         self.t.setflags(write=False)
         self.m.setflags(write=False)
-        if method == "cubic":
-            from scipy.interpolate import CubicHermiteSpline
+        self._cubic = Hermite(t, m, hermite_slopes(t, m)) if method == "cubic" else None
 
-            slope = np.gradient(m, t, axis=1, edge_order=2)
-            self._spline = CubicHermiteSpline(t, m.T, slope.T, extrapolate=False)
+    @classmethod
+    def on_grid(cls, t0: float, dt: float, m1, m3) -> "TabulatedExcitation":
+        """The cubic table of moments at the uniform grid ``t0 + k dt`` (k = 0 … n − 1, n ≥ 3) whose end
+        points only give their neighbours' slopes (central differences, as the general rule has them on a
+        uniform grid): it covers ``[t0 + dt, t0 + (n − 2) dt]``. For finite moments computed on the grid (the
+        simulator's η stream); not checked."""
+        m = np.vstack((m1, m3))
+        self = object.__new__(cls)
+        self.t = t0 + dt * np.arange(1, m.shape[1] - 1)
+        self.m = m[:, 1:-1]
+        self.method = "cubic"
+        self._cubic = Hermite(self.t, self.m, (m[:, 2:] - m[:, :-2]) / (2 * dt))
+        return self
 
     @property
     def t_start(self) -> float:
@@ -166,12 +219,15 @@ class TabulatedExcitation:
     def moments(self, t):
         """(M1, M3) [N m] at times ``t`` [s] inside the table (scalar or array; same shape back)."""
         arr, flat = _as_times(t)
-        if flat.size and (np.min(flat) < self.t[0] - 1e-9 or np.max(flat) > self.t[-1] + 1e-9):
-            raise ValueError(f"TabulatedExcitation: times [{np.min(flat)}, {np.max(flat)}] s outside the table "
-                             f"[{self.t[0]}, {self.t[-1]}] s")
-        flat = np.clip(flat, self.t[0], self.t[-1])
+        if flat.size:
+            lo, hi = flat.min(), flat.max()
+            t0, t1 = self.t[0], self.t[-1]
+            if lo < t0 - 1e-9 or hi > t1 + 1e-9:
+                raise ValueError(f"TabulatedExcitation: times [{lo}, {hi}] s outside the table [{t0}, {t1}] s")
+            if lo < t0 or hi > t1:
+                flat = np.minimum(np.maximum(flat, t0), t1)
         if self.method == "cubic":
-            v = self._spline(flat).T
+            v = self._cubic(flat)
         else:
             v = np.vstack([np.interp(flat, self.t, self.m[0]), np.interp(flat, self.t, self.m[1])])
         return _shape_back(v[0], arr.shape), _shape_back(v[1], arr.shape)
