@@ -33,15 +33,14 @@ GOAL_P99_US = 200.0
 
 
 def measurement_stream(duration: float):
-    from gyropto_ros.model import GyroptoModel, SpectralExcitation, load_device, load_hydrodynamics, simulate
+    from gyropto_ros.model import SpectralExcitation, build_plant, simulate
     from gyropto_ros.model.sensors import SensorConfig, SensorModel
     from gyropto_ros.waves import jonswap
 
-    device = load_device()
-    hydro = load_hydrodynamics(device)
-    model = GyroptoModel(device, hydro, dof=4)
+    plant = build_plant(dof=4)
+    model = plant.model
     sea = jonswap(0.5, 1.8, 3.3, 11, ramp_duration=10.0)
-    excitation = SpectralExcitation(hydro, sea).tabulate(0.0, duration + 1.0, 0.01)
+    excitation = SpectralExcitation(plant.hydro, sea).tabulate(0.0, duration + 1.0, 0.01)
     x0 = model.initial_state(ring=3.5, ring_speed=-sea.peak_frequency)
     r = simulate(model, excitation, duration, 0.005, coupling_cc=0.01, x0=x0)
     sensors = SensorModel(SensorConfig((4096,) * 5, (1e-4,) * 5, (0.0,) * 5, 1))

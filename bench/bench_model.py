@@ -33,11 +33,9 @@ import numpy as np  # noqa: E402
 
 from gyropto_ros.model import (  # noqa: E402
     DEFAULT_STEP,
-    GyroptoModel,
     SpectralExcitation,
     TabulatedExcitation,
-    load_device,
-    load_hydrodynamics,
+    build_plant,
     simulate,
 )
 from gyropto_ros.waves import load_sea_state  # noqa: E402
@@ -50,10 +48,9 @@ def main(argv=None) -> int:
     p.add_argument("--repeat", type=int, default=3, help="best of N")
     args = p.parse_args(argv)
 
-    device = load_device()
-    hydro = load_hydrodynamics(device)
+    plant = build_plant(dof=4)
+    hydro, model = plant.hydro, plant.model
     sea = load_sea_state(args.preset)
-    model = GyroptoModel(device, hydro, dof=4)
     x0 = model.initial_state(ring=3.5, ring_speed=-sea.peak_frequency)
     spectral = SpectralExcitation(hydro, sea)
     simulate(model, spectral, 0.1, x0=x0)  # compile the kernel (cached on disk afterwards)

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from gyropto_ros.sim import SimConfig, SimCore
+from gyropto_ros.sim import SimConfig, SimCore, build_core
 
 
 class ShiftConverter:
@@ -48,14 +48,9 @@ class NoRadiationHydro:
 
 
 def make_core(converter=None, **overrides) -> SimCore:
-    from gyropto_ros.model import GyroptoModel, Stepper, load_device
-
+    """``build_core`` of ``SimConfig(**overrides)`` without radiation, with a ``ShiftConverter``."""
     config = SimConfig(**overrides)
-    device = load_device(config.device_file)
-    model = GyroptoModel(device, NoRadiationHydro(), dof=config.dof)
-    stepper = Stepper(model, config.control_period / config.substeps)
-    x0 = model.initial_state(ring=config.initial_ring, ring_speed=config.initial_ring_speed)
-    return SimCore(config, model, stepper, converter or ShiftConverter(config.wave_sample_period), x0)
+    return build_core(config, NoRadiationHydro(), converter or ShiftConverter(config.wave_sample_period))
 
 
 def feed(core, t_end, eta=lambda t: 0.1 * np.cos(np.pi * t), start=0.0):

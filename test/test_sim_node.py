@@ -113,15 +113,13 @@ def test_lockstep_runs_of_the_same_seed_give_identical_joint_states(two_lockstep
 
 
 def test_lockstep_truth_agrees_with_a_batch_run_of_the_same_samples_and_cc(two_lockstep_runs):
-    from gyropto_ros.model import (ElevationExcitation, GyroptoModel, load_device, load_hydrodynamics,
-                                   simulate)
+    from gyropto_ros.model import ElevationExcitation, build_plant, simulate
     from gyropto_ros.sim.config import parameter_defaults
 
     defaults = parameter_defaults()
-    device = load_device()
-    hydro = load_hydrodynamics(device)
-    model = GyroptoModel(device, hydro, dof=4)
-    conv = ElevationExcitation(hydro, 0.02)
+    plant = build_plant(dof=4)
+    model = plant.model
+    conv = ElevationExcitation(plant.hydro, 0.02)
     nh = math.ceil(conv.history / 0.02 - 1e-9)
     # still water before the first sample: the history, plus one sample for the cubic slope at t = 0
     k = np.arange(-nh - 1, round((1.0 + 0.005 + conv.preview) / 0.02) + 2)

@@ -50,33 +50,18 @@ def seed_sea(kind: str, device):
     return load_sea_state(cal.harmonic_sea if kind == "harmonic" else cal.two_harmonic_sea)
 
 
-def seed_initial_state(model, omega0: float, initial_ring: float | None = None,
-                       initial_ring_speed: float | None = None):
-    """ψ(0), ψ̇(0) = factor·ω0 from the calibration (or the arguments), ϑ̇(0) = Nψ̇(0), float at rest."""
-    cal = model.device.calibration
-    ring = cal.initial_ring if initial_ring is None else initial_ring
-    factor = cal.initial_ring_speed if initial_ring_speed is None else initial_ring_speed
-    return model.initial_state(ring=ring, ring_speed=factor * omega0)
-
-
 def seed_run(dof: int, sea, duration: float, device=None, hydro=None, excitation=None,
              initial_ring: float | None = None, initial_ring_speed: float | None = None, coupling_cc=None):
-    """One seed run: ``simulate`` of the ``dof`` model in ``sea`` from the calibrated initial state.
-    ``excitation``: an excitation object (default ``SpectralExcitation(hydro, sea)``)."""
-    from gyropto_ros.model import GyroptoModel, load_device, simulate
+    """One seed run: ``simulate`` of the ``dof`` plant (``model.build_plant``; ``device`` default
+    config/gyropto.yaml) in ``sea`` from the calibrated start (``Plant.seed_state``; ``initial_ring_speed``
+    is a factor of ω0). ``excitation``: an excitation object (default ``SpectralExcitation(hydro, sea)``)."""
+    from gyropto_ros.model import SpectralExcitation, build_plant, simulate
 
-    device = load_device() if device is None else device
-    if hydro is None:
-        from gyropto_ros.model import load_hydrodynamics
-
-        hydro = load_hydrodynamics(device)
+    plant = build_plant("gyropto.yaml" if device is None else device, dof, hydro)
     if excitation is None:
-        from gyropto_ros.model import SpectralExcitation
-
-        excitation = SpectralExcitation(hydro, sea)
-    model = GyroptoModel(device, hydro, dof=dof)
-    x0 = seed_initial_state(model, sea.peak_frequency, initial_ring, initial_ring_speed)
-    return simulate(model, excitation, duration, coupling_cc=coupling_cc, x0=x0)
+        excitation = SpectralExcitation(plant.hydro, sea)
+    x0 = plant.seed_state(sea.peak_frequency, initial_ring, initial_ring_speed)
+    return simulate(plant.model, excitation, duration, coupling_cc=coupling_cc, x0=x0)
 
 
 def summarise(result, omega0: float, last: float = LAST) -> dict:
@@ -179,16 +164,16 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from gyropto_ros.model import load_device, load_hydrodynamics
+    from gyropto_ros.model import build_plant
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    device = load_device(args.device)
-    hydro = load_hydrodynamics(device)
+    plant = build_plant(args.device)
+    device = plant.device
     rows = []
     for case in CASES:
         sea = seed_sea(case.sea, device)
-        result = seed_run(case.dof, sea, case.duration, device, hydro)
+        result = seed_run(case.dof, sea, case.duration, device, plant.hydro)
         s = summarise(result, sea.peak_frequency)
         checks = check_targets(case.name, s)
         rows.append((case, s, checks))

@@ -4,8 +4,9 @@ ships these functions to its workers.
 
 ``run_cell`` is the batch twin's case runner as ``gyropto evaluate`` has it: the 4-DOF model from the seed
 start (ψ(0), ψ̇(0) = the device's calibration × ω0, ϑ̇(0) = N ψ̇(0)), driven by the sea's spectral excitation,
-200 Hz control; the law is the pure ``control.Controller`` fed the encoder angles through ``model.sensors``
-(4096 counts/rev + 1e-4 rad), a fixed strategy holds its c_c. Metrics over t ≥ ``skip``: sync retention,
+the control rate and the sensor model of ``config/sim.yaml`` (the simulator node's); the law is the pure
+``control.Controller`` of ``config/controller.yaml`` fed the measured encoder angles, a fixed strategy
+holds its c_c. Metrics over t ≥ ``skip``: sync retention,
 mean generator power, *net* power (the mean generator power less the drawdown of the energy stored in the
 device over the window: a run that loses the lock spins its flywheel down and that energy did not come
 from the sea), power CoV, mean c_c, and the float's motion against the model's limits
@@ -28,9 +29,6 @@ from gyropto_ros.config import ConfigError, config_path, load_yaml, number
 
 SWEEP_FILE = "sweep.yaml"
 STRATEGIES = ("law", "fixed", "hindsight")
-SENSOR_COUNTS = 4096
-SENSOR_NOISE = 1.0e-4  # [rad]
-CONTROL_PERIOD = 0.005  # [s]
 PLANT_KEYS = ("generator_cg", "inertia_flywheel_polar", "gear_ratio", "inertia_float_lever", "stiffness_yaw")
 
 
@@ -111,17 +109,17 @@ def load_sweep_config(path: str = SWEEP_FILE) -> SweepConfig:
 
 
 # ---- cache keys -------------------------------------------------------------------------------------------
-_VERSIONED = ("gyropto_ros/model", "gyropto_ros/waves", "gyropto_ros/control", "gyropto_ros/metrics.py",
-              "gyropto_ros/config.py", "gyropto_ros/parameters.py", "gyropto_ros/contract.py",
+_VERSIONED = ("gyropto_ros/model", "gyropto_ros/waves", "gyropto_ros/control", "gyropto_ros/sim",
+              "gyropto_ros/metrics.py", "gyropto_ros/config.py", "gyropto_ros/parameters.py", "gyropto_ros/contract.py",
               "gyropto_ros/jobs/sweep_cell.py")
-_CONFIG_FILES = ("gyropto.yaml", "hydro.yaml", "hydro_bem.npz", "controller.yaml")
+_CONFIG_FILES = ("gyropto.yaml", "hydro.yaml", "hydro_bem.npz", "controller.yaml", "sim.yaml")
 
 
 @lru_cache(maxsize=1)
 def code_version() -> str:
     """A hash of what a cell's result depends on besides its inputs: the sources of the model, waves,
-    control, metrics and this runner, the device, hydrodynamics and controller files, and the versions of
-    numpy, scipy and numba."""
+    control, simulator, metrics and this runner, the device, hydrodynamics, controller and simulator files,
+    and the versions of numpy, scipy and numba."""
     import numba
     import scipy
 
@@ -149,8 +147,8 @@ def cell_key(cell: Cell, version: str) -> str:
 # ---- the runner -------------------------------------------------------------------------------------------
 @lru_cache(maxsize=8)
 def _plant(plant: tuple):
-    """(model, hydrodynamics) of the device with the ``plant`` factors applied (cached per process)."""
-    from gyropto_ros.model import GyroptoModel, load_device, load_hydrodynamics
+    """The plant (``model.build_plant``) of the device with the ``plant`` factors applied (cached per process)."""
+    from gyropto_ros.model import build_plant, load_device
 
     device = load_device()
     if plant:
@@ -158,8 +156,14 @@ def _plant(plant: tuple):
         if bad:
             raise ConfigError(f"plant variant {bad}: the factors apply to {', '.join(PLANT_KEYS)}")
         device = dataclasses.replace(device, **{k: getattr(device, k) * float(f) for k, f in plant})
-    hydro = load_hydrodynamics(device)
-    return GyroptoModel(device, hydro, dof=4), hydro
+    return build_plant(device, dof=4)
+
+
+@lru_cache(maxsize=1)
+def _sim_config():
+    from gyropto_ros.sim.config import load_sim_config
+
+    return load_sim_config()
 
 
 def run_cell(cell: Cell) -> dict:
@@ -167,21 +171,21 @@ def run_cell(cell: Cell) -> dict:
     from gyropto_ros.control import Controller, load_controller_config
     from gyropto_ros.metrics import coefficient_of_variation, sync_retention
     from gyropto_ros.model import SpectralExcitation, simulate
-    from gyropto_ros.model.sensors import SensorConfig, SensorModel
+    from gyropto_ros.model.sensors import SensorModel
     from gyropto_ros.model.validity import float_motion
     from gyropto_ros.waves import jonswap
 
-    model, hydro = _plant(cell.plant)
-    device = model.device
+    plant = _plant(cell.plant)
+    model, device = plant.model, plant.device
+    sim = _sim_config()
     sea = jonswap(cell.hs, cell.tp, cell.gamma, cell.seed, ramp_duration=cell.ramp)
     omega0 = float(sea.peak_frequency)
-    excitation = SpectralExcitation(hydro, sea).tabulate(0.0, cell.duration + 1.0, 0.01)
-    ring_speed = device.calibration.initial_ring_speed * omega0
-    x0 = model.initial_state(ring=device.calibration.initial_ring, ring_speed=ring_speed)
+    excitation = SpectralExcitation(plant.hydro, sea).tabulate(0.0, cell.duration + 1.0, 0.01)
+    x0 = plant.seed_state(omega0)
     controller = None
     if cell.strategy == "law":
         core = Controller(load_controller_config())
-        sensors = SensorModel(SensorConfig((SENSOR_COUNTS,) * 5, (SENSOR_NOISE,) * 5, (0.0,) * 5, cell.seed))
+        sensors = SensorModel(dataclasses.replace(sim.sensor, seed=cell.seed))
 
         def controller(t, positions, velocities, cc_applied):
             measured, _ = sensors.measure(positions, velocities)
@@ -189,7 +193,7 @@ def run_cell(cell: Cell) -> dict:
     elif cell.strategy != "fixed":
         raise ValueError(f"run_cell runs law and fixed cells, not {cell.strategy!r}")
 
-    result = simulate(model, excitation, cell.duration, CONTROL_PERIOD, coupling_cc=cell.coupling_cc,
+    result = simulate(model, excitation, cell.duration, sim.control_period, coupling_cc=cell.coupling_cc,
                       controller=controller, x0=x0)
     t, power = result.t, result.generator_power
     keep = t >= cell.skip

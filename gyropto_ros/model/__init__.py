@@ -9,10 +9,11 @@ from gyropto_ros.model.excitation import ElevationExcitation, SpectralExcitation
 from gyropto_ros.model.hydro import Hydrodynamics, RadiationStateSpace, load_hydrodynamics
 from gyropto_ros.model.integrator import DEFAULT_STEP, Stepper
 from gyropto_ros.model.parameters import DeviceParameters, SeedCalibration, load_device
+from gyropto_ros.model.plant import Plant, build_plant
 from gyropto_ros.model.simulate import SimulationResult, simulate
 
 __all__ = [
     "DEFAULT_STEP", "DeviceParameters", "ElevationExcitation", "GyroptoModel", "Hydrodynamics",
-    "RadiationStateSpace", "SeedCalibration", "SimulationResult", "SpectralExcitation", "Stepper",
-    "TabulatedExcitation", "load_device", "load_hydrodynamics", "simulate",
+    "Plant", "RadiationStateSpace", "SeedCalibration", "SimulationResult", "SpectralExcitation", "Stepper",
+    "TabulatedExcitation", "build_plant", "load_device", "load_hydrodynamics", "simulate",
 ]

@@ -115,3 +115,9 @@ def parameter_defaults(device_file: str | None = None, path: str = PARAMETERS_FI
     params.setdefault("initial_ring", cal.initial_ring)
     params.setdefault("initial_ring_speed", cal.initial_ring_speed * load_sea_state(cal.harmonic_sea).peak_frequency)
     return params
+
+
+def load_sim_config(device_file: str | None = None, path: str = PARAMETERS_FILE) -> SimConfig:
+    """``SimConfig`` of ``config/sim.yaml`` and its device file (``parameter_defaults``): what the batch twin
+    measures with (sensor model, control rate) when it stands in for the node."""
+    return SimConfig.from_parameters(parameter_defaults(device_file, path), source=f"config/{path}")

@@ -314,14 +314,15 @@ class SimCore:
         return float_motion(pitch, yaw, eta, device.lever_length, 0.5 * device.float_diameter)
 
 
-def build_core(config: SimConfig) -> SimCore:
-    """The core with the device of ``config.device_file``, its hydrodynamics and an ElevationExcitation."""
-    from gyropto_ros.model import ElevationExcitation, GyroptoModel, Stepper, load_device, load_hydrodynamics
+def build_core(config: SimConfig, hydro=None, converter=None) -> SimCore:
+    """The core of ``config``: the plant of ``config.device_file`` (``model.build_plant``; ``hydro`` replaces
+    its hydrodynamics), a Stepper, an ``ElevationExcitation`` (or ``converter``, one with its interface) and
+    the start of ``initial_ring`` / ``initial_ring_speed``."""
+    from gyropto_ros.model import ElevationExcitation, Stepper, build_plant
 
-    device = load_device(config.device_file)
-    hydro = load_hydrodynamics(device)
-    model = GyroptoModel(device, hydro, dof=config.dof)
-    stepper = Stepper(model, config.control_period / config.substeps)
-    converter = ElevationExcitation(hydro, config.wave_sample_period)
-    x0 = model.initial_state(ring=config.initial_ring, ring_speed=config.initial_ring_speed)
-    return SimCore(config, model, stepper, converter, x0)
+    plant = build_plant(config.device_file, config.dof, hydro)
+    stepper = Stepper(plant.model, config.control_period / config.substeps)
+    if converter is None:
+        converter = ElevationExcitation(plant.hydro, config.wave_sample_period)
+    x0 = plant.model.initial_state(ring=config.initial_ring, ring_speed=config.initial_ring_speed)
+    return SimCore(config, plant.model, stepper, converter, x0)
