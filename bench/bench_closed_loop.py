@@ -337,7 +337,7 @@ def run_loop(mode: str, duration: float, warmup: float, logs: Path, record: bool
         if not probe_out.exists():
             raise RuntimeError(f"{tag}: the probe wrote no {probe_out.name}: "
                                f"{(logs / f'probe_{tag}.log').read_text()[-2000:]}")
-        result.update(analyse_probe(json.loads(probe_out.read_text()), warmup, t_end))
+        result.update(analyze_probe(json.loads(probe_out.read_text()), warmup, t_end))
         c = json.loads(canary_out.read_text())
         stalls = [dt for _, dt in c["overruns"]]
         result["canary"] = {"sleeps": c["sleeps"], "overruns_over_period": len(stalls),
@@ -346,7 +346,7 @@ def run_loop(mode: str, duration: float, warmup: float, logs: Path, record: bool
     return result
 
 
-def analyse_probe(data: dict, t0: float, t1: float) -> dict:
+def analyze_probe(data: dict, t0: float, t1: float) -> dict:
     import numpy as np
 
     js = np.array(data["joint_states"], dtype=float).reshape(-1, 3)

@@ -23,7 +23,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the checkout's gyropto_ros first
 
-from gyropto_ros.jobs.reproduce import check_targets, seed_run, seed_sea, summarise  # noqa: E402
+from gyropto_ros.jobs.reproduce import check_targets, seed_run, seed_sea, summarize  # noqa: E402
 from gyropto_ros.model import SpectralExcitation, load_device, load_hydrodynamics  # noqa: E402
 from gyropto_ros.waves import Sea  # noqa: E402
 
@@ -42,7 +42,7 @@ def evaluate(device, hydro, a2: float, ring: float, speed: float) -> dict:
     for name, dof, sea, duration in (("3dof_harmonic", 3, harmonic, 200.0), ("3dof_two_harmonic", 3, two, 300.0),
                                      ("4dof_two_harmonic", 4, two, 300.0)):
         r = seed_run(dof, sea, duration, device, hydro, SpectralExcitation(hydro, sea), ring, speed)
-        s = summarise(r, sea.peak_frequency)
+        s = summarize(r, sea.peak_frequency)
         checks = check_targets(name, s)
         ok &= all(c for _, c in checks)
         row[name] = {k: (round(v, 4) if isinstance(v, float) else v) for k, v in s.items()

@@ -16,7 +16,7 @@ import pytest
 
 from gyropto_ros.io import bags, contract
 from gyropto_ros.io.closed_loop import ClosedLoop
-from gyropto_ros.jobs import report
+from gyropto_ros.jobs.analyze import record_from_bag
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -95,7 +95,7 @@ def test_the_applied_cc_reported_with_each_measurement_is_the_controllers_previo
 
 
 def test_slip_estimate_tracks_the_true_slip(harmonic):
-    record = report.record_from_bag(harmonic["bag"], omega0=OMEGA0)
+    record = record_from_bag(harmonic["bag"], omega0=OMEGA0)
     assert record.slip_estimate is not None and record.slip_true is not None
     keep = record.t >= 5.0  # after the estimator's start-up
     err = record.slip_estimate[keep] - record.slip_true[keep]

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from gyropto_ros import metrics
-from gyropto_ros.jobs.reproduce import check_targets, seed_run, seed_sea, summarise
+from gyropto_ros.jobs.reproduce import check_targets, seed_run, seed_sea, summarize
 from gyropto_ros.model import SpectralExcitation, load_device, load_hydrodynamics
 
 DEVICE = load_device()
@@ -20,7 +20,7 @@ def runs():
                                       ("4dof_two_harmonic", 4, "two_harmonic", 300.0)):
         sea = seed_sea(kind, DEVICE)
         result = seed_run(dof, sea, duration, DEVICE, HYDRO, SpectralExcitation(HYDRO, sea))
-        out[name] = (result, summarise(result, sea.peak_frequency), sea)
+        out[name] = (result, summarize(result, sea.peak_frequency), sea)
     return out
 
 

@@ -52,6 +52,7 @@ class _Progress:
 def run(args) -> int:
     from gyropto_ros.io.closed_loop import ClosedLoop, ClosedLoopError
     from gyropto_ros.jobs import report
+    from gyropto_ros.jobs.analyze import record_from_bag
 
     out = args.out or Path("out") / datetime.now(timezone.utc).strftime("demo-%Y%m%d-%H%M%S")
     if args.isolate:
@@ -77,7 +78,7 @@ def run(args) -> int:
     except (ClosedLoopError, KeyboardInterrupt) as exc:
         print(f"\ngyropto demo: {exc or 'interrupted'}", file=sys.stderr)
         return 1
-    record = report.record_from_bag(out / "bag")
+    record = record_from_bag(out / "bag")
     summary = report.summarize(record, wall_time=wall)
     print(report.format_summary(summary))
     plots = report.write_plots(record, out)

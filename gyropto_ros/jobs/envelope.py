@@ -287,7 +287,7 @@ def plot(ds, grid, best_fixed: str, path: Path) -> list[Path]:
 
 
 # ---- summary ----------------------------------------------------------------------------------------------
-def summarise(df, ds, aep: dict, grid, config, meta: dict) -> dict:
+def summarize(df, ds, aep: dict, grid, config, meta: dict) -> dict:
     fixed = [s for s in aep if s.startswith("fixed")]
     best_fixed = max(fixed, key=lambda s: aep[s]["aep_model_wh"])
     from gyropto_ros.model import load_device
@@ -354,7 +354,7 @@ def write_outputs(out: Path, grid, config, cells, results, failures, meta: dict)
     ds.to_netcdf(out / "envelope.nc")
     mats, aep = matrices(df, grid, config)
     mats.to_netcdf(out / "matrices.nc")
-    summary = summarise(df, ds, aep, grid, config, meta)
+    summary = summarize(df, ds, aep, grid, config, meta)
     plot(ds, grid, summary["best_fixed"], out / "envelope.png")
     (out / "summary.json").write_text(json.dumps(summary, indent=1))
     (out / "summary.md").write_text(markdown(summary, df))

@@ -3,8 +3,8 @@
 A run is a ``RunRecord``: signals on one time base ``t`` [s] (the joint_states stamps), speeds [rad/s],
 power [W], coupling ``c_c`` [N m s]. ``summarize`` turns it into a dict of numbers (the definitions of
 sync and CoV are ``gyropto_ros.metrics``'), ``format_summary`` prints it as a table, ``write_plots``
-draws PNGs with matplotlib's Agg backend. This module needs neither ROS nor a display;
-``record_from_bag`` (reading a rosbag2 bag) imports the ROS-side reader when called.
+draws PNGs with matplotlib's Agg backend. This module needs neither ROS nor a display; a record from a
+rosbag2 bag is ``gyropto_ros.jobs.analyze.record_from_bag``.
 """
 
 from __future__ import annotations
@@ -254,9 +254,3 @@ def write_plots(record: RunRecord, out_dir: str | Path) -> list[Path]:
         save(fig, "slip.png")
     return paths
 
-
-def record_from_bag(path, omega0: float | None = None) -> RunRecord:
-    """A RunRecord from a rosbag2 bag of the topic contract (``gyropto_ros.jobs.analyze``)."""
-    from gyropto_ros.jobs.analyze import record_from_bag as from_bag
-
-    return from_bag(path, omega0=omega0)

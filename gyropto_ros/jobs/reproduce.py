@@ -64,7 +64,7 @@ def seed_run(dof: int, sea, duration: float, device=None, hydro=None, excitation
     return simulate(plant.model, excitation, duration, coupling_cc=coupling_cc, x0=x0)
 
 
-def summarise(result, omega0: float, last: float = LAST) -> dict:
+def summarize(result, omega0: float, last: float = LAST) -> dict:
     """Numbers of one run: means over the last ``last`` s (ring speed |ψ̇|, flywheel |ϑ̇|, power),
     power ripple std/mean there, loss-of-sync time [s] (None: kept) and the fraction of time in sync."""
     t = result.t
@@ -174,7 +174,7 @@ def run(args) -> int:
     for case in CASES:
         sea = seed_sea(case.sea, device)
         result = seed_run(case.dof, sea, case.duration, device, plant.hydro)
-        s = summarise(result, sea.peak_frequency)
+        s = summarize(result, sea.peak_frequency)
         checks = check_targets(case.name, s)
         rows.append((case, s, checks))
         _plot(out / f"{case.name}.png", case, result, device, sea)
