@@ -72,6 +72,7 @@ def role_probe(out: Path) -> int:
     from std_msgs.msg import Float64
 
     from gyropto_ros.io import contract
+    from gyropto_ros.io.convert import stamp_seconds
     from gyropto_ros.io.node_support import run_node
     from gyropto_ros.io.wait import NodePump
 
@@ -80,8 +81,7 @@ def role_probe(out: Path) -> int:
     diagnostics: dict[str, dict] = {}
 
     def on_joint_states(msg, info):
-        js.append((info["source_timestamp"], info["received_timestamp"],
-                   msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec))
+        js.append((info["source_timestamp"], info["received_timestamp"], stamp_seconds(msg.header.stamp)))
 
     def on_command(msg, info):
         cc.append((info["source_timestamp"], info["received_timestamp"]))
@@ -177,6 +177,7 @@ def contract_floor(periods: int, logs: Path) -> dict:
     from std_msgs.msg import Float64
 
     from gyropto_ros.io import contract
+    from gyropto_ros.io.convert import set_stamp
     from gyropto_ros.io.wait import SubscriptionPump
 
     children = [_child(role, log=logs / f"{role}.log") for role in ("floor_controller", "floor_wave")]
@@ -197,7 +198,7 @@ def contract_floor(periods: int, logs: Path) -> dict:
 
     def period(k: int) -> None:
         t = Clock().clock
-        t.sec, t.nanosec = divmod(5_000_000 * k, 1_000_000_000)
+        set_stamp(t, 5_000_000 * k)
         got.clear()
         js.header.stamp = truth.header.stamp = t
         js.position = js.velocity = js.effort = (x + k).tolist()

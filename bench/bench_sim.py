@@ -71,6 +71,7 @@ def role_responder(out: Path) -> int:
     from std_msgs.msg import Float64
 
     from gyropto_ros.io import contract
+    from gyropto_ros.io.convert import stamp_seconds
 
     rclpy.init()
     node = rclpy.create_node("bench_responder", namespace=contract.NAMESPACE)
@@ -83,7 +84,7 @@ def role_responder(out: Path) -> int:
     def on_joint_states(msg):
         pub.publish(reply)
         arrivals.append(time.monotonic())
-        stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+        stamps.append(stamp_seconds(msg.header.stamp))
 
     def on_diagnostics(msg):
         for s in msg.status:

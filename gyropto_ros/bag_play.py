@@ -33,6 +33,7 @@ from rosgraph_msgs.msg import Clock
 
 from gyropto_ros.config import ConfigError
 from gyropto_ros.io import bags, contract
+from gyropto_ros.io.convert import set_stamp
 from gyropto_ros.io.node_support import declare, run_node
 
 EXIT_BAG_ERROR = 3
@@ -163,7 +164,7 @@ class BagPlayNode(Node):
                     self._spin_for(wait)
             if self.clock is not None and stamp > last_clock:
                 clock = Clock()
-                clock.clock.sec, clock.clock.nanosec = divmod(stamp, 1_000_000_000)
+                set_stamp(clock.clock, stamp)
                 self.clock.publish(clock)
                 last_clock = stamp
             pub = self.publishers_by_topic[topic]

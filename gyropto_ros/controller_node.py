@@ -36,7 +36,7 @@ from gyropto_ros.control import Controller, ControllerConfig
 from gyropto_ros.control.config import node_parameters
 from gyropto_ros import parameters
 from gyropto_ros.io import contract
-from gyropto_ros.io.convert import joint_effort, joint_positions, stamp_seconds
+from gyropto_ros.io.convert import joint_effort, joint_positions, now_seconds, stamp_seconds
 from gyropto_ros.io.node_support import (
     declare,
     destroy_lifecycle_state_machine,
@@ -166,7 +166,7 @@ class ControllerNode(LifecycleNode):
     def command_safe(self, why: str) -> bool:
         """Publish the safe c_c and wait until every reliable subscriber acknowledged it, at most
         ``safe_ack_timeout`` s; says so in the log and on /diagnostics. True when delivered."""
-        cc = self.controller.hold_safe(self.get_clock().now().nanoseconds * 1e-9, why)
+        cc = self.controller.hold_safe(now_seconds(self), why)
         self.publish_command(cc)
         readers = self.pub_command.get_subscription_count()
         timeout = self.params["safe_ack_timeout"]
@@ -206,7 +206,7 @@ class ControllerNode(LifecycleNode):
             return
         positions = joint_positions(msg, self.joint_names)
         applied = joint_effort(msg, self.params["cc_applied_joint"])
-        arrival = self.get_clock().now().nanoseconds * 1e-9
+        arrival = now_seconds(self)
         if self.params["stamp_source"] == "arrival":
             stamp = arrival
         else:
@@ -227,7 +227,7 @@ class ControllerNode(LifecycleNode):
         fires a few times per timeout and still finds the deadline to the scheduler's precision."""
         if not self.active:
             return
-        now = self.get_clock().now().nanoseconds * 1e-9
+        now = now_seconds(self)
         remaining = self.controller.watchdog.remaining(now)
         if remaining is not None and remaining > WATCHDOG_SLACK:
             self._arm_watchdog(remaining)

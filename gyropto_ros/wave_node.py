@@ -24,6 +24,7 @@ from std_msgs.msg import String
 
 from gyropto_ros.config import ConfigError, config_path, ros_parameters
 from gyropto_ros.io import contract
+from gyropto_ros.io.convert import set_stamp, stamp_nanoseconds
 from gyropto_ros.io.node_support import declare, publish_status, run_node
 from gyropto_ros.parameters import WAVE
 from gyropto_ros.waves import MeasuredRecord, load_sea_state
@@ -143,7 +144,7 @@ class WaveNode(Node):
             self.on_wall_tick()
 
     def on_clock(self, msg: ClockMsg) -> None:
-        now_ns = msg.clock.sec * NS + msg.clock.nanosec
+        now_ns = stamp_nanoseconds(msg.clock)
         self.get_clock().set_ros_time_override(Time.from_msg(msg.clock))  # as rclpy's TimeSource does
         repeated = now_ns == self.served_clock_ns  # the same /clock message value twice in a row, both served
         self.last_clock_ns = now_ns
@@ -166,7 +167,7 @@ class WaveNode(Node):
         frame = self.values["frame_id"]
         for stamp_ns, eta in zip(batch.stamps.tolist(), batch.elevation.tolist(), strict=True):
             msg = PointStamped()
-            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, NS)
+            set_stamp(msg.header.stamp, stamp_ns)
             msg.header.frame_id = frame
             msg.point.z = eta
             self.elevation_pub.publish(msg)

@@ -80,10 +80,11 @@ class Feeder:
             self.commands.append((time.monotonic(), msg.data))
 
     def _tick(self):
+        from gyropto_ros.io.convert import nanoseconds, set_stamp
+
         self.t += 1.0 / RATE
-        ns = int(round(self.t * 1e9))
         stamp = self.Clock().clock
-        stamp.sec, stamp.nanosec = divmod(ns, 1_000_000_000)
+        set_stamp(stamp, nanoseconds(self.t))
         self.clock_pub.publish(self.Clock(clock=stamp))
         js = self.JointState()
         js.header.stamp = stamp

@@ -92,6 +92,7 @@ class ContractPublisher:
 
     def run(self, duration: float, rate: float = 200.0):
         from gyropto_ros.io import contract
+        from gyropto_ros.io.convert import nanoseconds, set_stamp
 
         period = 1.0 / rate
         t0 = time.monotonic()
@@ -106,7 +107,7 @@ class ContractPublisher:
                                  position=[0.01 * k, 0.0, 0.1 * t, 0.0, 0.0, math.nan],
                                  velocity=[0.0, 0.0, 2.0 + 0.1 * (k % 7), 0.0, 40.0 + k % 5, math.nan],
                                  effort=[0.0] * 5 + [0.5 + 0.001 * k])
-            js.header.stamp.sec, js.header.stamp.nanosec = int(t), int(round((t % 1) * 1e9))
+            set_stamp(js.header.stamp, nanoseconds(t))
             power = self.Float64(data=100.0 + k)
             cc = self.Float64(data=0.5 + 0.001 * k)
             for name, msg in (("joint_states", js), ("generator/power", power), ("coupling/cc_command", cc)):

@@ -138,6 +138,7 @@ def main(argv=None) -> int:
     from std_msgs.msg import Float64
 
     from gyropto_ros.io import contract
+    from gyropto_ros.io.convert import set_stamp, stamp_nanoseconds
     from gyropto_ros.io.wait import SubscriptionPump
 
     rclpy.init()
@@ -152,8 +153,7 @@ def main(argv=None) -> int:
         device.command = msg.data
 
     def on_estimate(msg):  # its coupling entry (the last) is the command that answered the measurement
-        estimates.append((time.monotonic(), msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec,
-                          msg.effort[-1]))
+        estimates.append((time.monotonic(), stamp_nanoseconds(msg.header.stamp), msg.effort[-1]))
 
     def on_diagnostics(msg):
         now = time.monotonic()
@@ -242,7 +242,7 @@ def main(argv=None) -> int:
                                                      velocities + [math.nan], efforts + [device.applied])
         elif not tag:
             tag = "not_reporting"
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        set_stamp(msg.header.stamp, stamp_ns)
         msg.name, msg.position, msg.velocity, msg.effort = names, positions, velocities, efforts
         pub.publish(msg)
         samples.append((wall, stamp_ns, tag))

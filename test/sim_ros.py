@@ -9,7 +9,6 @@ import threading
 import time
 from typing import Callable
 
-from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rclpy.executors import SingleThreadedExecutor
@@ -19,15 +18,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from gyropto_ros.io import contract
-
-
-def seconds(stamp) -> float:
-    return stamp.sec + 1e-9 * stamp.nanosec
-
-
-def stamp_of(t: float) -> Time:
-    ns = int(round(t * 1e9))
-    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+from gyropto_ros.io.convert import stamp_seconds, time_msg
 
 
 class WaveFeeder(Node):
@@ -47,12 +38,12 @@ class WaveFeeder(Node):
     def _on_clock(self, msg: Clock) -> None:
         if not self.ready():
             return  # the sim re-sends /clock while it waits for the first sample
-        until = min(seconds(msg.clock) + self.horizon, self.stop_at)
+        until = min(stamp_seconds(msg.clock) + self.horizon, self.stop_at)
         while self.next_k / self.rate <= until + 1e-9:
             k = self.next_k
             value = self.override(k) if self.override else None
             m = PointStamped()
-            m.header.stamp = stamp_of(k / self.rate)
+            m.header.stamp = time_msg(k / self.rate)
             m.point.z = float(self.eta(k / self.rate) if value is None else value)
             self._pub.publish(m)
             self.next_k += 1
@@ -72,7 +63,7 @@ class Responder(Node):
                                  contract.MEASUREMENT_SUBSCRIBE)
 
     def _on_joint_states(self, msg: JointState) -> None:
-        value = self.command(seconds(msg.header.stamp))
+        value = self.command(stamp_seconds(msg.header.stamp))
         if value is None:
             return
         self._pub.publish(Float64(data=float(value)))
@@ -96,7 +87,7 @@ class Recorder(Node):
                                  reliable)
         self.create_subscription(JointState, contract.SIM_TRUTH, lambda m: self.truth.append(_row(m)), reliable)
         self.create_subscription(Float64, contract.GENERATOR_POWER, lambda m: self.power.append(m.data), reliable)
-        self.create_subscription(Clock, contract.CLOCK, lambda m: self.clock.append(seconds(m.clock)),
+        self.create_subscription(Clock, contract.CLOCK, lambda m: self.clock.append(stamp_seconds(m.clock)),
                                  contract.CLOCK_QOS)
         self.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diagnostics,
                                  contract.DIAGNOSTICS_QOS)
@@ -120,7 +111,7 @@ class Recorder(Node):
 def _row(m: JointState) -> tuple:
     """(stamp, positions, velocities of the five joints; efforts with the coupling entry's c_c last)."""
     n = len(contract.JOINT_NAMES)
-    return (seconds(m.header.stamp), tuple(m.position[:n]), tuple(m.velocity[:n]), tuple(m.effort))
+    return (stamp_seconds(m.header.stamp), tuple(m.position[:n]), tuple(m.velocity[:n]), tuple(m.effort))
 
 
 class Spinner:

@@ -11,6 +11,7 @@ from ros_harness import interrupt, ros_arguments, wait_for_node
 
 from gyropto_ros.config import config_path
 from gyropto_ros.io import contract
+from gyropto_ros.io.convert import stamp_nanoseconds
 
 pytestmark = pytest.mark.ros
 _bag_context = pytest.fixture(name="bag_context")(context_in_domain)
@@ -106,7 +107,7 @@ def answered_measurements(bag):
 
     data = bags.read_topics(bag, [A(contract.CONTROLLER_ESTIMATE), A(contract.CC_COMMAND)])
     estimates, commands = data[A(contract.CONTROLLER_ESTIMATE)], data[A(contract.CC_COMMAND)]
-    stamps = {(m.header.stamp.sec, m.header.stamp.nanosec) for _, m in estimates}
+    stamps = {stamp_nanoseconds(m.header.stamp) for _, m in estimates}
     replies, j = [], 0
     for received, _ in estimates:
         while j + 1 < len(commands) and commands[j + 1][0] <= received:
@@ -123,7 +124,7 @@ def replay_input(live_bag, path, answered):
     info = bags.bag_info(live_bag)
     topic = A(contract.JOINT_STATES)
     js = {stamp for stamp, m in bags.read_topics(live_bag, [topic])[topic]
-          if (m.header.stamp.sec, m.header.stamp.nanosec) in answered}
+          if stamp_nanoseconds(m.header.stamp) in answered}
     w = bags.BagWriter(path)
     w.add_topic(topic, info.topics[topic].msgtype, info.topics[topic].offered_qos)
     for _, _, stamp, data in bags.read_messages(live_bag, [topic]):

@@ -134,12 +134,13 @@ def test_clock_is_published_from_bag_time(bag_context, tmp_path, bag):
     from rosgraph_msgs.msg import Clock
 
     from gyropto_ros.io import contract
+    from gyropto_ros.io.convert import stamp_nanoseconds
 
     rx = []
     from rclpy.node import Node
 
     node = Node("clock_receiver", context=bag_context)
-    node.create_subscription(Clock, contract.CLOCK, lambda m: rx.append(m.clock.sec * 10**9 + m.clock.nanosec),
+    node.create_subscription(Clock, contract.CLOCK, lambda m: rx.append(stamp_nanoseconds(m.clock)),
                              contract.CLOCK_QOS)
     proc = start("bag_play", "--ros-args", "-p", f"bag:={bag}", "-p", "clock:=true", "-p", "rate:=4.0",
                  "-p", "topics:=[generator/power]", log_dir=tmp_path)

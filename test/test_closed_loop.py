@@ -16,6 +16,7 @@ import pytest
 
 from gyropto_ros.io import bags, contract
 from gyropto_ros.io.closed_loop import ClosedLoop
+from gyropto_ros.io.convert import set_stamp, stamp_seconds
 from gyropto_ros.jobs.analyze import record_from_bag
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -29,7 +30,7 @@ T["diagnostics"] = contract.DIAGNOSTICS
 
 
 def _stamp(msg) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+    return stamp_seconds(msg.header.stamp)
 
 
 def _diag_values(bag, node="sim_node"):
@@ -162,7 +163,7 @@ def test_nan_burst_on_the_wave_stream_is_rejected_and_the_run_continues(tmp_path
             for k in range(20):  # stamps on the wave grid, ahead of the clock within the wave preview
                 msg = PointStamped()
                 t_ns = int(round((loop.sim_time + 3.0 + k / 50.0) * 50)) * 20_000_000
-                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+                set_stamp(msg.header.stamp, t_ns)
                 msg.point.z = float("nan")
                 pub.publish(msg)
             from rclpy.duration import Duration

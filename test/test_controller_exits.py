@@ -17,6 +17,7 @@ from ros_harness import ros_arguments
 
 from gyropto_ros.control import load_controller_config
 from gyropto_ros.io import contract
+from gyropto_ros.io.convert import nanoseconds, set_stamp
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -83,7 +84,7 @@ class Feeder:
         self.k += 1
         q = 2 * math.pi / 4096
         msg = self.JointState(name=list(contract.JOINT_NAMES))
-        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(int(round(t * 1e9)), 1_000_000_000)
+        set_stamp(msg.header.stamp, nanoseconds(t))
         angles = [0.01, 0.02, -70.8 * t / 22.54, -70.8 * t, -69.8 * t]
         msg.position = [(round(a / q) * q + math.pi) % (2 * math.pi) - math.pi for a in angles]
         for pub in self.pubs.values():

@@ -9,6 +9,7 @@ import pytest
 from ros_harness import interrupt, ros_arguments, start, wait_for_node
 
 from gyropto_ros.io import contract
+from gyropto_ros.io.convert import nanoseconds, set_stamp
 
 pytestmark = pytest.mark.ros
 
@@ -68,7 +69,7 @@ class Rig:
     def measurement(self, positions=None):
         t = self.k * DT
         msg = JointState()
-        msg.header.stamp.sec, msg.header.stamp.nanosec = int(t), int(round((t - int(t)) * 1e9))
+        set_stamp(msg.header.stamp, nanoseconds(t))
         msg.name = self.names
         msg.position = positions if positions is not None else [0.01, 0.02, -70.0 * t / 22.54, -70.0 * t, -69.0 * t]
         self.k += 1

@@ -8,6 +8,7 @@ from ros_harness import interrupt, ros_arguments, start
 from test_controller_node import SAFE, Rig, seen
 
 from gyropto_ros.io import contract
+from gyropto_ros.io.convert import nanoseconds, set_stamp
 
 pytestmark = pytest.mark.ros
 
@@ -32,7 +33,7 @@ def test_sim_time_watchdog_counts_a_measurement_as_arrived_no_earlier_than_its_s
 
         def tick(t):
             msg = Clock()
-            msg.clock.sec, msg.clock.nanosec = int(t), int(round((t - int(t)) * 1e9))
+            set_stamp(msg.clock, nanoseconds(t))
             clock.publish(msg)
 
         assert rig.wait_connected() and rig.spin(10.0, lambda: clock.get_subscription_count() > 0)

@@ -10,6 +10,7 @@ import pytest
 from ros_harness import interrupt, start
 
 from gyropto_ros.io import contract
+from gyropto_ros.io.convert import set_stamp, stamp_nanoseconds
 from gyropto_ros.waves import MeasuredRecord, load_sea_state
 
 pytestmark = pytest.mark.ros
@@ -46,15 +47,14 @@ class Probe:
         self.executor.add_node(self.node)
 
     def _on_sample(self, msg):
-        self.samples.append((msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec, msg.point.z,
-                             msg.header.frame_id))
+        self.samples.append((stamp_nanoseconds(msg.header.stamp), msg.point.z, msg.header.frame_id))
 
     def _on_diagnostics(self, msg):
         self.diagnostics += [s.message for s in msg.status if s.name.rsplit("/", 1)[-1] == "wave_node"]
 
     def publish_clock(self, t_ns: int):
         msg = self._clock_type()
-        msg.clock.sec, msg.clock.nanosec = divmod(t_ns, 10**9)
+        set_stamp(msg.clock, t_ns)
         self.clock_pub.publish(msg)
 
     def spin_until(self, condition, timeout=20.0, proc=None):

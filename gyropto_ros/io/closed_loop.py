@@ -17,6 +17,7 @@ from typing import Mapping
 
 from gyropto_ros.config import config_path
 from gyropto_ros.io import contract
+from gyropto_ros.io.convert import stamp_seconds
 from gyropto_ros.io.processes import interrupt, ros_arguments, start, wait_for_node
 
 PARAMETER_FILES = {"controller_node": "controller.yaml", "wave_node": "wave.yaml", "sim_node": "sim.yaml"}
@@ -86,7 +87,7 @@ class ClosedLoop:
         self._pump = NodePump(self._observer)
 
     def _on_clock(self, msg) -> None:
-        self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        self.sim_time = stamp_seconds(msg.clock)
 
     def _on_diagnostics(self, msg) -> None:
         for s in msg.status:

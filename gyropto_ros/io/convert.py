@@ -1,4 +1,5 @@
-"""Message ↔ core conversions of the topic contract, written once: stamps, and the joint_states layout.
+"""Message ↔ core conversions of the topic contract, written once: stamps (seconds, nanoseconds), and the
+joint_states layout.
 
 ``joint_states`` (sensor_msgs/JointState) carries the five joints of the contract by name, in any order, and
 optionally a pseudo-joint ``coupling`` whose ``effort`` is the c_c [N m s] the coupling applied over the
@@ -20,15 +21,32 @@ def stamp_seconds(stamp) -> float:
 
 
 def stamp_nanoseconds(stamp) -> int:
+    """A builtin_interfaces/Time as integer nanoseconds."""
     return stamp.sec * NS + stamp.nanosec
+
+
+def nanoseconds(seconds: float) -> int:
+    """Seconds [s] as integer nanoseconds (rounded)."""
+    return int(round(seconds * 1e9))
+
+
+def set_stamp(stamp, ns: int) -> None:
+    """Set a builtin_interfaces/Time in place (a message's ``header.stamp``, a Clock's ``clock``) to ``ns``
+    integer nanoseconds."""
+    stamp.sec, stamp.nanosec = divmod(ns, NS)
 
 
 def time_msg(seconds: float):
     """Seconds [s] as a builtin_interfaces/Time (rounded to the nanosecond)."""
     from builtin_interfaces.msg import Time
 
-    ns = int(round(seconds * 1e9))
+    ns = nanoseconds(seconds)
     return Time(sec=ns // NS, nanosec=ns % NS)
+
+
+def now_seconds(node) -> float:
+    """The node's clock (ROS time: sim time when ``use_sim_time``) now, in seconds [s]."""
+    return node.get_clock().now().nanoseconds * 1e-9
 
 
 def joint_positions(msg, names: Sequence[str]) -> list[float]:
