@@ -26,7 +26,6 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the checkout's gyropto_ros first
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "test"))  # ros_harness
 
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(101, 200)))
@@ -57,9 +56,8 @@ def writer_rate(n: int, folder: Path) -> float:
 def record(node, folder: Path, name: str, topics: dict, rate: float, duration: float, depth: int = 0) -> dict:
     """Publish each of ``topics`` ({relative name: message}) at ``rate`` Hz for ``duration`` s into a
     bag_record process; returns published, recorded, lost and the recorder's CPU fraction."""
-    from ros_harness import interrupt, start
-
     from gyropto_ros.io import bags, contract
+    from gyropto_ros.io.processes import interrupt, start
 
     qos = contract.MEASUREMENT_PUBLISH
     if depth:

@@ -8,17 +8,14 @@ import math
 import time
 from pathlib import Path
 
-from ros_harness import interrupt
-from ros_harness import start as _start
+from gyropto_ros.io.processes import interrupt, start, wait_until
 
 # A DDS domain of the bag tests' own, not the one conftest gave this run: a node left over by another
 # test of the run (a sim still publishing /gyropto/joint_states) must not land in these bags.
 DOMAIN = random.SystemRandom().choice([d for d in range(1, 231) if str(d) != os.environ.get("ROS_DOMAIN_ID")])
 
 
-def start(name, *args, log_dir=None):
-    """ros_harness.start in this module's domain."""
-    return _start(name, *args, log_dir=log_dir, env={"ROS_DOMAIN_ID": str(DOMAIN)})
+ENV = {"ROS_DOMAIN_ID": str(DOMAIN)}  # the environment of the processes the bag tests start
 
 
 def new_context():
@@ -40,23 +37,6 @@ def context_in_domain():
 
 
 RECORDED = ("joint_states", "generator/power", "coupling/cc_command", "wave/description")
-
-
-def spin_until(node, predicate, timeout: float) -> bool:
-    from rclpy.executors import SingleThreadedExecutor
-
-    executor = SingleThreadedExecutor(context=node.context)
-    executor.add_node(node)
-    try:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if predicate():
-                return True
-            executor.spin_once(timeout_sec=0.05)
-        return predicate()
-    finally:
-        executor.remove_node(node)
-        executor.shutdown()
 
 
 class ContractPublisher:
@@ -146,13 +126,13 @@ def record_contract_bag(node, bag: Path, log_dir: Path, duration: float = 2.0, r
     reported = watch_recorder(node)
     patterns = "[" + ", ".join(topics) + "]"
     proc = start("bag_record", "--ros-args", "-p", f"output:={bag}", "-p", f"topics:={patterns}",
-                 "-p", "diagnostics_period:=0.2", log_dir=log_dir)
+                 "-p", "diagnostics_period:=0.2", log_dir=log_dir, env=ENV)
     log = log_dir / "bag_record.log"
     try:
-        assert spin_until(node, pub.matched, 20.0), f"bag_record never subscribed; log:\n{log.read_text()}"
+        assert wait_until(pub.matched, 20.0, node), f"bag_record never subscribed; log:\n{log.read_text()}"
         pub.run(duration, rate)
         full = {contract.absolute(t): str(n) for t, n in pub.counts.items()}
-        spin_until(node, lambda: all(reported.get(t) == n for t, n in full.items()), 10.0)
+        wait_until(lambda: all(reported.get(t) == n for t, n in full.items()), 10.0, node)
         code, _ = interrupt(proc, timeout=10.0)
     finally:
         if proc.poll() is None:

@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import math
 import threading
-import time
 from typing import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -133,14 +132,3 @@ class Spinner:
         self._stop = True
         self._thread.join(timeout=2.0)
         self.executor.shutdown()
-
-
-def wait_until(predicate: Callable[[], bool], timeout: float, proc=None) -> bool:
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        if proc is not None and proc.poll() is not None:
-            return predicate()
-        time.sleep(0.02)
-    return predicate()

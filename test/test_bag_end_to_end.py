@@ -6,12 +6,12 @@ controller, in lockstep through bag_play's handshake, gives the same cc_command 
 import time
 
 import pytest
-from bag_helpers import context_in_domain, new_context, spin_until, start, watch_recorder
-from ros_harness import interrupt, ros_arguments, wait_for_node
+from bag_helpers import ENV, context_in_domain, new_context, watch_recorder
 
 from gyropto_ros.config import config_path
 from gyropto_ros.io import contract
 from gyropto_ros.io.convert import stamp_nanoseconds
+from gyropto_ros.io.processes import interrupt, ros_arguments, start, wait_for_node, wait_until
 
 pytestmark = pytest.mark.ros
 _bag_context = pytest.fixture(name="bag_context")(context_in_domain)
@@ -45,25 +45,25 @@ def live_run(tmp_path_factory):
     recorded = watch_recorder(observer)
     try:
         procs["bag_record"] = start("bag_record", *ros_arguments({"output": str(bag), "diagnostics_period": 0.2}),
-                                    log_dir=tmp)
+                                    log_dir=tmp, env=ENV)
         assert wait_for_node(observer, "bag_record", proc=procs["bag_record"])
         procs["controller_node"] = start("controller_node", *ros_arguments(sim_time, [config_path("controller.yaml")]),
-                                         log_dir=tmp)
+                                         log_dir=tmp, env=ENV)
         assert wait_for_node(observer, "controller_node", proc=procs["controller_node"])
         t0 = time.monotonic()
         procs["sim_node"] = start("sim_node", *ros_arguments({"mode": "lockstep", "duration": DURATION,
                                                               "control_rate": RATE}, [config_path("sim.yaml")]),
-                                  log_dir=tmp)
+                                  log_dir=tmp, env=ENV)
         # The sim publishes from its first period on, VOLATILE: what it sends before the recorder has matched
         # its writers is lost to any recorder. It waits for the first η sample, re-sending /clock meanwhile:
         # the wave node starts once the recorder has the sim's /clock, i.e. has discovered the sim.
-        assert spin_until(observer, lambda: int(recorded.get(contract.CLOCK, 0)) > 0, 60.0), recorded
-        spin_until(observer, lambda: False, 0.5)  # the sim's other endpoints, discovered with the same exchange
+        assert wait_until(lambda: int(recorded.get(contract.CLOCK, 0)) > 0, 60.0, observer), recorded
+        wait_until(lambda: False, 0.5, observer)  # the sim's other endpoints, discovered with the same exchange
         procs["wave_node"] = start("wave_node", *ros_arguments({**sim_time, "preset": "jonswap_default", "seed": 1},
-                                                               [config_path("wave.yaml")]), log_dir=tmp)
+                                                               [config_path("wave.yaml")]), log_dir=tmp, env=ENV)
         procs["sim_node"].wait(timeout=240)
         wall = time.monotonic() - t0
-        spin_until(observer, lambda: False, 1.0)  # the controller's last replies and diagnostics
+        wait_until(lambda: False, 1.0, observer)  # the controller's last replies and diagnostics
     finally:
         for name in ("controller_node", "wave_node", "sim_node", "bag_record"):
             if name in procs:
@@ -149,14 +149,14 @@ def test_replay_into_a_fresh_controller_gives_the_same_commands(live_run, bag_co
     # offline replay on sim time with no /clock: the node's clock stays at 0, so a measurement's arrival is its
     # stamp, as it was live in lockstep (the rate limit counts arrival time), and the watchdog never fires
     controller = start("controller_node", *ros_arguments({"use_sim_time": True}, [config_path("controller.yaml")]),
-                       log_dir=tmp_path)
+                       log_dir=tmp_path, env=ENV)
     player = None
     try:
         assert wait_for_node(node, "controller_node", proc=controller)
         player = start("bag_play", *ros_arguments({
             "bag": str(source), "as_fast_as_possible": True, "handshake_topic": "joint_states",
             "handshake_reply": "coupling/cc_command", "handshake_output": str(tmp_path / "replies")}),
-            log_dir=tmp_path)
+            log_dir=tmp_path, env=ENV)
         player.wait(timeout=300)
     finally:
         for proc in (player, controller):

@@ -5,8 +5,9 @@ import time
 
 import numpy as np
 import pytest
-from bag_helpers import context_in_domain, spin_until, start
-from ros_harness import interrupt
+from bag_helpers import ENV, context_in_domain
+
+from gyropto_ros.io.processes import interrupt, start, wait_until
 
 pytestmark = pytest.mark.ros
 _bag_context = pytest.fixture(name="bag_context")(context_in_domain)
@@ -82,11 +83,11 @@ def play(bag_context, tmp_path, bag, *params, topic="/gyropto/generator/power", 
     args = ["--ros-args", "-p", f"bag:={bag}"]
     for p in params:
         args += ["-p", p]
-    proc = start("bag_play", *args, log_dir=tmp_path)
+    proc = start("bag_play", *args, log_dir=tmp_path, env=ENV)
     try:
-        spin_until(node, lambda: len(rx.values) >= expect or proc.poll() is not None, 30.0)
-        spin_until(node, lambda: proc.poll() is not None, 10.0)
-        spin_until(node, lambda: False, 0.3)  # anything late
+        wait_until(lambda: len(rx.values) >= expect or proc.poll() is not None, 30.0, node)
+        wait_until(lambda: proc.poll() is not None, 10.0, node)
+        wait_until(lambda: False, 0.3, node)  # anything late
         code = proc.poll()
     finally:
         if proc.poll() is None:
@@ -143,9 +144,9 @@ def test_clock_is_published_from_bag_time(bag_context, tmp_path, bag):
     node.create_subscription(Clock, contract.CLOCK, lambda m: rx.append(stamp_nanoseconds(m.clock)),
                              contract.CLOCK_QOS)
     proc = start("bag_play", "--ros-args", "-p", f"bag:={bag}", "-p", "clock:=true", "-p", "rate:=4.0",
-                 "-p", "topics:=[generator/power]", log_dir=tmp_path)
+                 "-p", "topics:=[generator/power]", log_dir=tmp_path, env=ENV)
     try:
-        spin_until(node, lambda: proc.poll() is not None, 30.0)
+        wait_until(lambda: proc.poll() is not None, 30.0, node)
     finally:
         if proc.poll() is None:
             interrupt(proc)
@@ -157,7 +158,7 @@ def test_clock_is_published_from_bag_time(bag_context, tmp_path, bag):
 
 
 def run_play(tmp_path, bag):
-    proc = start("bag_play", "--ros-args", "-p", f"bag:={bag}", log_dir=tmp_path)
+    proc = start("bag_play", "--ros-args", "-p", f"bag:={bag}", log_dir=tmp_path, env=ENV)
     code = proc.wait(timeout=30)
     return code, (tmp_path / "bag_play.log").read_text()
 
@@ -214,10 +215,10 @@ def test_handshake_replays_lockstep_into_a_slow_shallow_subscriber_without_loss(
     node.create_subscription(JointState, contract.JOINT_STATES, on_joint_states, contract.MEASUREMENT_SUBSCRIBE)
     proc = start("bag_play", "--ros-args", "-p", f"bag:={bag}", "-p", "as_fast_as_possible:=true",
                  "-p", "topics:=[joint_states]", "-p", "handshake_topic:=joint_states",
-                 "-p", "handshake_reply:=coupling/cc_command", log_dir=tmp_path)
+                 "-p", "handshake_reply:=coupling/cc_command", log_dir=tmp_path, env=ENV)
     try:
-        spin_until(node, lambda: proc.poll() is not None, 60.0)
-        spin_until(node, lambda: False, 0.2)
+        wait_until(lambda: proc.poll() is not None, 60.0, node)
+        wait_until(lambda: False, 0.2, node)
     finally:
         if proc.poll() is None:
             interrupt(proc)

@@ -2,8 +2,9 @@
 
 import pytest
 import yaml
-from bag_helpers import RECORDED, context_in_domain, new_context, record_contract_bag, spin_until, start
-from ros_harness import interrupt
+from bag_helpers import ENV, RECORDED, context_in_domain, new_context, record_contract_bag
+
+from gyropto_ros.io.processes import interrupt, start, wait_until
 
 pytestmark = pytest.mark.ros
 _bag_context = pytest.fixture(name="bag_context")(context_in_domain)
@@ -90,7 +91,7 @@ def test_bag_reads_back_with_rosbags_anyreader_in_order_and_equal(recorded):
 def test_recorder_refuses_to_overwrite_an_existing_bag(recorded, tmp_path):
     bag = recorded[0]
     before = (bag / "metadata.yaml").read_bytes()
-    proc = start("bag_record", "--ros-args", "-p", f"output:={bag}", log_dir=tmp_path)
+    proc = start("bag_record", "--ros-args", "-p", f"output:={bag}", log_dir=tmp_path, env=ENV)
     try:
         code = proc.wait(timeout=20)
     finally:
@@ -126,16 +127,16 @@ def test_default_topics_are_the_gyropto_namespace_diagnostics_and_clock(bag_cont
     }
     diag = node.create_publisher(DiagnosticArray, contract.DIAGNOSTICS, contract.DIAGNOSTICS_QOS)
     bag = tmp_path / "bag"
-    proc = start("bag_record", "--ros-args", "-p", f"output:={bag}", log_dir=tmp_path)
+    proc = start("bag_record", "--ros-args", "-p", f"output:={bag}", log_dir=tmp_path, env=ENV)
     try:
         wanted = [p for name, p in pubs.items() if name.startswith("/gyropto/")] + [diag]
-        assert spin_until(node, lambda: all(p.get_subscription_count() for p in wanted), 20.0)
+        assert wait_until(lambda: all(p.get_subscription_count() for p in wanted), 20.0, node)
         for k in range(20):
             for p in pubs.values():
                 p.publish(Float64(data=float(k)))
             diag.publish(DiagnosticArray())
-            spin_until(node, lambda: False, 0.01)
-        spin_until(node, lambda: False, 0.5)
+            wait_until(lambda: False, 0.01, node)
+        wait_until(lambda: False, 0.5, node)
         code, _ = interrupt(proc, timeout=10.0)
     finally:
         if proc.poll() is None:
@@ -160,11 +161,10 @@ def test_with_use_sim_time_the_stamps_are_clock_time(bag_context, tmp_path):
     power = node.create_publisher(Float64, contract.absolute(contract.GENERATOR_POWER), contract.MEASUREMENT_PUBLISH)
     bag = tmp_path / "bag"
     proc = start("bag_record", "--ros-args", "-p", f"output:={bag}", "-p", "use_sim_time:=true",
-                 "-p", "topics:=[generator/power]", log_dir=tmp_path)
+                 "-p", "topics:=[generator/power]", log_dir=tmp_path, env=ENV)
     sim_t = 1000  # s
     try:
-        assert spin_until(node, lambda: power.get_subscription_count() > 0 and clock.get_subscription_count() > 0,
-                          20.0)
+        assert wait_until(lambda: power.get_subscription_count() > 0 and clock.get_subscription_count() > 0, 20.0, node)
         for k in range(10):
             msg = Clock()
             msg.clock.sec = sim_t + k
@@ -172,10 +172,10 @@ def test_with_use_sim_time_the_stamps_are_clock_time(bag_context, tmp_path):
             # see the time source's reader matched before that reader has matched it (VOLATILE: lost)
             for _ in range(5 if k == 0 else 1):
                 clock.publish(msg)
-                spin_until(node, lambda: False, 0.2)
+                wait_until(lambda: False, 0.2, node)
             power.publish(Float64(data=float(k)))
-            spin_until(node, lambda: False, 0.05)
-        spin_until(node, lambda: False, 0.5)
+            wait_until(lambda: False, 0.05, node)
+        wait_until(lambda: False, 0.5, node)
         code, _ = interrupt(proc, timeout=10.0)
     finally:
         if proc.poll() is None:
@@ -203,15 +203,15 @@ def test_best_effort_rig_driver_on_a_contract_topic_is_recorded(bag_context, tmp
     pub = node.create_publisher(JointState, topic, QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
     bag = tmp_path / "bag"
     proc = start("bag_record", "--ros-args", "-p", f"output:={bag}", "-p", "topics:=[joint_states]",
-                 log_dir=tmp_path)
+                 log_dir=tmp_path, env=ENV)
     try:
-        assert spin_until(node, lambda: pub.get_subscription_count() > 0, 20.0), \
+        assert wait_until(lambda: pub.get_subscription_count() > 0, 20.0, node), \
             (tmp_path / "bag_record.log").read_text()
-        spin_until(node, lambda: False, 0.3)
+        wait_until(lambda: False, 0.3, node)
         for k in range(100):
             pub.publish(JointState(name=list(contract.JOINT_NAMES), position=[float(k)] * 5))
-            spin_until(node, lambda: False, 0.01)
-        spin_until(node, lambda: False, 0.5)
+            wait_until(lambda: False, 0.01, node)
+        wait_until(lambda: False, 0.5, node)
         code, _ = interrupt(proc, timeout=10.0)
     finally:
         if proc.poll() is None:

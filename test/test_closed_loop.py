@@ -17,6 +17,7 @@ import pytest
 from gyropto_ros.io import bags, contract
 from gyropto_ros.io.closed_loop import ClosedLoop
 from gyropto_ros.io.convert import set_stamp, stamp_seconds
+from gyropto_ros.io.processes import wait_until
 from gyropto_ros.jobs.analyze import record_from_bag
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -156,10 +157,8 @@ def test_nan_burst_on_the_wave_stream_is_rejected_and_the_run_continues(tmp_path
         try:
             node = Node("nan_injector", namespace=contract.NAMESPACE, context=context)
             pub = node.create_publisher(PointStamped, contract.WAVE_ELEVATION, contract.WAVE_STREAM)
-            deadline = time.monotonic() + 5.0
             # the sim and the recorder subscribe: wait until both matched (the recorder alone would ack too)
-            while pub.get_subscription_count() < 2 and time.monotonic() < deadline:
-                time.sleep(0.05)
+            wait_until(lambda: pub.get_subscription_count() >= 2, 5.0)
             for k in range(20):  # stamps on the wave grid, ahead of the clock within the wave preview
                 msg = PointStamped()
                 t_ns = int(round((loop.sim_time + 3.0 + k / 50.0) * 50)) * 20_000_000

@@ -13,11 +13,11 @@ import threading
 import time
 
 import pytest
-from ros_harness import ros_arguments
 
 from gyropto_ros.control import load_controller_config
 from gyropto_ros.io import contract
 from gyropto_ros.io.convert import nanoseconds, set_stamp
+from gyropto_ros.io.processes import ros_arguments, wait_until
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -123,15 +123,6 @@ def call_shutdown(node, ns):
     return client.call_async(request)
 
 
-def wait(predicate, timeout):
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        if predicate():
-            return True
-        time.sleep(0.01)
-    return predicate()
-
-
 @pytest.mark.parametrize("kind", ["SIGINT", "SIGTERM", "launch going down", "lifecycle shutdown",
                                   "exception in a callback"])
 def test_every_exit_delivers_the_safe_cc_20_of_20(kind, ros_context, tmp_path):
@@ -143,7 +134,7 @@ def test_every_exit_delivers_the_safe_cc_20_of_20(kind, ros_context, tmp_path):
                  for ns in namespaces}
         futures = {}
         try:
-            moved = wait(lambda f=feeder, n=namespaces: all(f.moved(ns) for ns in n), 60.0)
+            moved = wait_until(lambda f=feeder, n=namespaces: all(f.moved(ns) for ns in n), 60.0)
             assert moved or kind.startswith("exception"), [(ns, feeder.moved(ns)) for ns in namespaces]
             t_action = time.monotonic()
             for ns, proc in procs.items():
@@ -160,7 +151,7 @@ def test_every_exit_delivers_the_safe_cc_20_of_20(kind, ros_context, tmp_path):
                 for proc in procs.values():
                     proc.send_signal(signal.SIGTERM)
             if kind == "lifecycle shutdown":
-                assert wait(lambda fs=futures: all(f.done() for f in fs.values()), 20.0)
+                assert wait_until(lambda fs=futures: all(f.done() for f in fs.values()), 20.0)
                 assert all(f.result().success for f in futures.values())
                 time.sleep(0.3)  # the safe command on its way; then the finalized node is stopped
                 for proc in procs.values():
@@ -199,17 +190,17 @@ def test_a_deactivate_delivers_the_safe_cc_20_of_20_and_activate_resumes(ros_con
         assert client.wait_for_service(timeout_sec=20.0)
         for _ in range(EXITS):
             t_active = time.monotonic()
-            assert wait(lambda t=t_active: any(cc < MOVED for when, cc in feeder.commands[ns] if when > t), 30.0)
+            assert wait_until(lambda t=t_active: any(cc < MOVED for when, cc in feeder.commands[ns] if when > t), 30.0)
             t_action = time.monotonic()
             request = ChangeState.Request()
             request.transition.id = Transition.TRANSITION_DEACTIVATE
             future = client.call_async(request)
-            assert wait(future.done, 10.0) and future.result().success
+            assert wait_until(future.done, 10.0) and future.result().success
             time.sleep(0.05)
             delivered += feeder.last_after(ns, t_action) == SAFE
             request.transition.id = Transition.TRANSITION_ACTIVATE
             future = client.call_async(request)
-            assert wait(future.done, 10.0) and future.result().success
+            assert wait_until(future.done, 10.0) and future.result().success
         proc.send_signal(signal.SIGINT)
         assert proc.wait(timeout=20.0) == 0
     finally:

@@ -1,14 +1,12 @@
 """controller_node under use_sim_time: the watchdog on a sim clock that lags the measurements (a module of its
 own: the module-scoped controller of test_controller_node would answer this test's measurements too)."""
 
-import importlib
-
 import pytest
-from ros_harness import interrupt, ros_arguments, start
-from test_controller_node import SAFE, Rig, seen
+from controller_rig import SAFE, Rig, seen
 
 from gyropto_ros.io import contract
 from gyropto_ros.io.convert import nanoseconds, set_stamp
+from gyropto_ros.io.processes import interrupt, ros_arguments, start
 
 pytestmark = pytest.mark.ros
 
@@ -22,7 +20,7 @@ def test_sim_time_watchdog_counts_a_measurement_as_arrived_no_earlier_than_its_s
     """Under use_sim_time the node's clock follows /clock, which rclpy takes best effort: when /clock samples
     are lost the clock lags the measurements (seen in lockstep). A lagging clock must not make the watchdog
     fire when /clock catches up; with no measurements, sim time still makes it fire."""
-    Clock = importlib.import_module("rosgraph_msgs.msg").Clock
+    from rosgraph_msgs.msg import Clock
 
     proc = start("controller_node", *ros_arguments({"use_sim_time": True}), log_dir=tmp_path)
     rig = None

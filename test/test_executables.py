@@ -7,7 +7,8 @@ import sys
 import time
 
 import pytest
-from ros_harness import interrupt, start, wait_for_node
+
+from gyropto_ros.io.processes import interrupt, start, wait_for_node, wait_until
 
 pytestmark = pytest.mark.ros
 
@@ -66,12 +67,7 @@ def test_a_stopped_node_leaves_the_graph_before_its_process_exits(name, ros_cont
             if line.startswith("main returned"):
                 break
         assert lines and lines[-1].strip() == "main returned 0", "".join(lines)
-        deadline = time.monotonic() + 4.0
-        gone = False
-        while time.monotonic() < deadline and not gone:
-            observer_names = observer.get_node_names_and_namespaces()
-            gone = (name, "/gyropto") not in observer_names
-            time.sleep(0.05)
+        gone = wait_until(lambda: (name, "/gyropto") not in observer.get_node_names_and_namespaces(), 4.0)
         assert gone, f"{name} is still in the graph {4.0} s after its main() returned"
         assert proc.poll() is None, "the check must run while the process is still alive"
     finally:

@@ -29,7 +29,7 @@ def test_setup_py_declares_each_node_executable():
 
 
 def test_executables_are_installed_where_ros2_run_looks():
-    from ros_harness import executable
+    from gyropto_ros.io.processes import executable
 
     for name in EXECUTABLES:
         path = executable(name)

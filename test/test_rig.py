@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from ros_harness import interrupt, ros_arguments, start
 
 from gyropto_ros.control import load_controller_config
+from gyropto_ros.io.processes import interrupt, ros_arguments, start
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 

@@ -7,15 +7,10 @@ import pytest
 from sim_helpers import ShiftConverter, feed, make_core
 
 from gyropto_ros.config import ConfigError
-from gyropto_ros.sim import CouplingLimiter, SimConfig, WaveStream
+from gyropto_ros.sim import CouplingLimiter, SimConfig, WaveStream, parameter_defaults
 from gyropto_ros.sim.core import ERROR, OK, WARN
 
-PARAMS = dict(mode="lockstep", control_rate=200.0, physics_step=1e-3, dof=4, duration=0.0,
-              device_file="gyropto.yaml", coupling_cc_min=0.0, coupling_cc_max=0.5, coupling_cc_initial=0.052,
-              command_timeout=1.0, command_timeouts_before_free_run=3, wave_timeout=2.0, wave_sample_rate=50.0,
-              max_abs_elevation=5.0, max_wave_lead=60.0, diagnostics_period=1.0, real_time_priority=0, initial_ring=3.5,
-              initial_ring_speed=-math.pi,
-              encoder_counts=[4096] * 5, position_noise=[0.0] * 5, velocity_noise=[0.01] * 5, sensor_seed=0)
+PARAMS = dict(parameter_defaults(), command_timeout=1.0, velocity_noise=[0.01] * 5)  # config/sim.yaml + device
 
 
 # ---- the η stream ---------------------------------------------------------------------------------------
@@ -53,9 +48,9 @@ def test_a_gap_in_the_stream_holds_the_last_good_sample():
     w.add(0.02, 0.2)
     w.add(0.10, 0.5)  # 0.04, 0.06, 0.08 missing (e.g. rejected NaNs)
     assert w.gap_samples == 3
-    eta, held = w._eta_window(0, 5)
+    eta = [w.elevation(0.02 * k) for k in range(6)]
     np.testing.assert_array_equal(eta, [0.1, 0.2, 0.2, 0.2, 0.2, 0.5])
-    assert not held
+    assert w.last_index == 5  # nothing held: the window ends at the last sample
 
 
 def test_coverage_needs_the_preview_beyond_the_end_of_the_period():

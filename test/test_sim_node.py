@@ -11,8 +11,9 @@ import time
 
 import numpy as np
 import pytest
-from ros_harness import interrupt, ros_arguments, start
 from sim_ros import Recorder, Responder, Spinner, WaveFeeder
+
+from gyropto_ros.io.processes import interrupt, ros_arguments, start
 
 pytestmark = pytest.mark.ros
 

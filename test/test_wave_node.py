@@ -7,10 +7,10 @@ import time
 
 import numpy as np
 import pytest
-from ros_harness import interrupt, start
 
 from gyropto_ros.io import contract
 from gyropto_ros.io.convert import set_stamp, stamp_nanoseconds
+from gyropto_ros.io.processes import interrupt, start, wait_until
 from gyropto_ros.waves import MeasuredRecord, load_sea_state
 
 pytestmark = pytest.mark.ros
@@ -58,14 +58,7 @@ class Probe:
         self.clock_pub.publish(msg)
 
     def spin_until(self, condition, timeout=20.0, proc=None):
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if condition():
-                return True
-            if proc is not None and proc.poll() is not None:
-                return False
-            self.executor.spin_once(timeout_sec=0.02)
-        return condition()
+        return wait_until(condition, timeout, self.executor, proc)
 
     def drain(self):
         """Take every message already delivered (spin_once takes one callback at a time)."""

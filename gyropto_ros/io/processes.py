@@ -10,7 +10,7 @@ import signal
 import subprocess
 import time
 from pathlib import Path
-from typing import Iterable, Mapping
+from typing import Callable, Iterable, Mapping
 
 PACKAGE = "gyropto_ros"
 
@@ -54,9 +54,12 @@ def ros_arguments(params: Mapping[str, object] | None = None, params_files: Iter
     return args
 
 
-def start(name: str, *args: str, log_path: Path | None = None, env: Mapping[str, str] | None = None
-          ) -> subprocess.Popen:
-    """Start an executable; its stdout and stderr go to ``log_path`` (appended) or to a pipe."""
+def start(name: str, *args: str, log_path: Path | None = None, log_dir: Path | None = None,
+          env: Mapping[str, str] | None = None) -> subprocess.Popen:
+    """Start an executable; its stdout and stderr go to ``log_path`` (appended), to ``log_dir/<name>.log``,
+    or to a pipe. ``env``: variables added to this process's environment."""
+    if log_path is None and log_dir is not None:
+        log_path = Path(log_dir) / f"{name}.log"
     cmd = [str(executable(name)), *args]
     full_env = dict(os.environ, **(env or {}))
     full_env.setdefault("PYTHONUNBUFFERED", "1")
@@ -84,23 +87,39 @@ def interrupt(proc: subprocess.Popen, timeout: float = 5.0) -> tuple[int | None,
     return code, time.monotonic() - t0
 
 
+def wait_until(done: Callable[[], bool], timeout: float, spin=None, proc: subprocess.Popen | None = None) -> bool:
+    """Wait until ``done()``; True if it came within ``timeout`` [s], False when the timeout passed or ``proc``
+    exited first (``done`` is asked once more then). The one way to wait for a condition.
+
+    ``spin``: what delivers the messages meanwhile: an rclpy Node (an executor of its context spins it), an
+    executor (``spin_once``), or None (nothing to spin: a short sleep between checks).
+    """
+    executor, own = spin, False
+    if spin is not None and not hasattr(spin, "spin_once"):
+        from rclpy.executors import SingleThreadedExecutor
+
+        executor, own = SingleThreadedExecutor(context=spin.context), True
+        executor.add_node(spin)
+    try:
+        deadline = time.monotonic() + timeout
+        while not done():
+            remaining = deadline - time.monotonic()
+            if remaining <= 0 or (proc is not None and proc.poll() is not None):
+                return bool(done())
+            if executor is None:
+                time.sleep(min(0.02, remaining))
+            else:
+                executor.spin_once(timeout_sec=min(0.05, remaining))
+        return True
+    finally:
+        if own:
+            executor.remove_node(spin)
+            executor.shutdown()
+
+
 def wait_for_node(observer, name: str, namespace: str = "/gyropto", timeout: float = 20.0,
                   proc: subprocess.Popen | None = None) -> bool:
     """True once ``observer`` (an rclpy Node) sees ``namespace/name`` in the ROS graph; False on timeout or
     if ``proc`` exits first."""
-    from rclpy.executors import SingleThreadedExecutor
-
-    executor = SingleThreadedExecutor(context=observer.context)
-    executor.add_node(observer)
-    try:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if (name, namespace) in observer.get_node_names_and_namespaces():
-                return True
-            if proc is not None and proc.poll() is not None:
-                return False
-            executor.spin_once(timeout_sec=0.1)
-        return False
-    finally:
-        executor.remove_node(observer)
-        executor.shutdown()
+    return wait_until(lambda: (name, namespace) in observer.get_node_names_and_namespaces(), timeout, observer,
+                      proc)
