@@ -11,6 +11,20 @@ from pathlib import Path
 
 PING, PONG = "/bench/ping", "/bench/pong"
 TICK = os.sysconf("SC_CLK_TCK")
+THREAD_VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
+
+
+def one_core() -> None:
+    """numpy's BLAS and numba on one thread each (call before they are imported: a bench run as a script)."""
+    for var in THREAD_VARIABLES:
+        os.environ.setdefault(var, "1")
+
+
+def ros_environment() -> None:
+    """DDS isolated from whatever else runs on the machine, as the tests are: localhost discovery and a
+    domain of this run's own (inherited by the children it starts)."""
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
 
 
 def child(script: str, role: str, *extra: str, log: Path) -> subprocess.Popen:

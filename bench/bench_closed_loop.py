@@ -6,7 +6,7 @@ jitter and CPU (figure 4).
 started through the ament index by :class:`gyropto_ros.io.closed_loop.ClosedLoop`, with the parameters of
 ``config/`` (run it with ``./run.sh shell`` or after ``source install/setup.bash``):
 
-1. **bare rclpy ping-pong** between two processes, measured in the same run (``bench_sim.ping_pong``): the
+1. **bare rclpy ping-pong** between two processes, measured in the same run (``_procs.ping_pong``): the
    limit of any lockstep loop of rclpy processes.
 2. **contract floor**: the same lockstep exchange with no model, estimator or law (``contract_floor``): this
    process publishes what the sim publishes per period (joint_states with the coupling entry, /clock, sim/truth, power,
@@ -40,25 +40,18 @@ import math
 import os
 import platform
 import signal
-import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-# DDS isolated from whatever else runs on the machine (as the tests do): localhost, a domain of our own
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
-
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # the checkout's gyropto_ros first
 sys.path.insert(0, str(ROOT / "bench"))
 
-import bench_sim  # noqa: E402
-from bench_sim import _stop, ping_pong  # noqa: E402  (the same ping-pong as bench_sim, measured in this run)
+import _procs  # noqa: E402
 
 CONTROL_RATE = 200.0
-TICK = os.sysconf("SC_CLK_TCK")
 
 
 # ---- the probe (a child process) ------------------------------------------------------------------------
@@ -180,7 +173,7 @@ def contract_floor(periods: int, logs: Path) -> dict:
     from gyropto_ros.io.convert import set_stamp
     from gyropto_ros.io.wait import SubscriptionPump
 
-    children = [_child(role, log=logs / f"{role}.log") for role in ("floor_controller", "floor_wave")]
+    children = [_procs.child(__file__, role, log=logs / f"{role}.log") for role in ("floor_controller", "floor_wave")]
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node("floor_sim", namespace=FLOOR_NAMESPACE, context=ctx,
@@ -234,7 +227,7 @@ def contract_floor(periods: int, logs: Path) -> dict:
         node.destroy_node()
         rclpy.shutdown(context=ctx)
         for child in children:
-            _stop(child)
+            _procs.stop(child)
 
 
 def role_canary(out: Path, priority: int) -> int:
@@ -257,21 +250,11 @@ def role_canary(out: Path, priority: int) -> int:
 
 
 # ---- helpers --------------------------------------------------------------------------------------------
-def _child(role: str, *extra: str, log: Path) -> subprocess.Popen:
-    return bench_sim._child(role, *extra, log=log, script=__file__)
-
-
-def cpu_seconds(pid: int) -> float:
-    """user + system time of a process [s] (``/proc/<pid>/stat`` fields 14 and 15)."""
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / TICK
-
-
 def cpu_snapshot(loop) -> dict[str, float]:
     snap = {}
     for name, proc in loop.procs.items():
         try:
-            snap[name] = cpu_seconds(proc.pid)
+            snap[name] = _procs.cpu_seconds(proc.pid)
         except (FileNotFoundError, ProcessLookupError):
             pass
     t = os.times()
@@ -281,12 +264,6 @@ def cpu_snapshot(loop) -> dict[str, float]:
 
 def cpu_percent(before: dict, after: dict, wall: float) -> dict[str, float]:
     return {k: 100.0 * (after[k] - before[k]) / wall for k in before if k in after}
-
-
-def _q(x, q: float) -> float:
-    import numpy as np
-
-    return float(np.quantile(x, q)) if len(x) else float("nan")
 
 
 def run_loop(mode: str, duration: float, warmup: float, logs: Path, record: bool, priority: int = 0,
@@ -299,8 +276,8 @@ def run_loop(mode: str, duration: float, warmup: float, logs: Path, record: bool
     probe_proc = canary = None
     canary_out = logs / f"canary_{tag}.json"
     if probe:
-        probe_proc = _child("probe", "--out", str(probe_out), log=logs / f"probe_{tag}.log")
-        canary = _child("canary", "--out", str(canary_out), "--priority", str(priority),
+        probe_proc = _procs.child(__file__, "probe", "--out", str(probe_out), log=logs / f"probe_{tag}.log")
+        canary = _procs.child(__file__, "canary", "--out", str(canary_out), "--priority", str(priority),
                         log=logs / f"canary_{tag}.log")
     t_end = warmup + duration
     sim = {"mode": mode, "real_time_priority": int(priority)}
@@ -325,7 +302,7 @@ def run_loop(mode: str, duration: float, warmup: float, logs: Path, record: bool
         loop.close()
         for child in (probe_proc, canary):
             if child is not None:
-                _stop(child)
+                _procs.stop(child)
     wall = wall1 - wall0
     if not sim1 > sim0:
         raise RuntimeError(f"{tag}: no sim time advanced between the observer's samples ({sim0:.3f} s): the "
@@ -370,10 +347,10 @@ def analyze_probe(data: dict, t0: float, t1: float) -> dict:
     sim_diag = next((v for k, v in data["diagnostics"].items() if "sim_node" in k), {})
     return {
         "samples": int(win.shape[0]), "answered": int(rtt.size),
-        "round_trip_p50_ms": _q(rtt, 0.5), "round_trip_p99_ms": _q(rtt, 0.99),
+        "round_trip_p50_ms": _procs.quantile(rtt, 0.5), "round_trip_p99_ms": _procs.quantile(rtt, 0.99),
         "round_trip_max_ms": float(rtt.max()) if rtt.size else float("nan"),
-        "controller_leg_p50_ms": _q(leg, 0.5), "controller_leg_p99_ms": _q(leg, 0.99),
-        "publication_jitter_p99_ms": _q(jitter, 0.99),
+        "controller_leg_p50_ms": _procs.quantile(leg, 0.5), "controller_leg_p99_ms": _procs.quantile(leg, 0.99),
+        "publication_jitter_p99_ms": _procs.quantile(jitter, 0.99),
         "publication_jitter_max_ms": float(jitter.max()) if jitter.size else float("nan"),
         "publication_gaps_over_2T": int(np.sum(d > 2e3 / CONTROL_RATE)),
         "lateness_p99_ms": float(sim_diag.get("lateness_p99_ms", "nan")),
@@ -404,6 +381,7 @@ def main(argv=None) -> int:
                    help="tiny run: lockstep 20 s, real time 4 s, 2 s warm-up, 500 pings, no SCHED_FIFO")
     p.add_argument("--floor-periods", type=int, default=10000, help="periods of the contract-traffic floor")
     args = p.parse_args(argv)
+    _procs.ros_environment()
     if args.role == "probe":
         return role_probe(args.out)
     if args.role == "floor_controller":
@@ -423,7 +401,7 @@ def main(argv=None) -> int:
               "record": args.record}
     with tempfile.TemporaryDirectory(prefix="bench_closed_loop_") as tmp:
         logs = Path(tmp)
-        pp = ping_pong(args.pings, logs)
+        pp = _procs.ping_pong(args.pings, logs)
         result["ping_pong"] = pp
         if not args.skip_lockstep:
             floor = result["contract_floor"] = contract_floor(args.floor_periods, logs)

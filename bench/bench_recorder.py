@@ -19,21 +19,15 @@ import argparse
 import json
 import os
 import platform
-import random
 import sys
 import tempfile
 import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the checkout's gyropto_ros first
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(101, 200)))
-
-
-def cpu_seconds(pid: int) -> float:
-    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+import _procs  # noqa: E402
 
 
 def writer_rate(n: int, folder: Path) -> float:
@@ -75,7 +69,7 @@ def record(node, folder: Path, name: str, topics: dict, rate: float, duration: f
             if time.monotonic() > deadline:
                 raise RuntimeError(f"bag_record did not subscribe: {folder / (name + '_log')}")
             time.sleep(0.05)
-        cpu0, t0 = cpu_seconds(proc.pid), time.monotonic()
+        cpu0, t0 = _procs.cpu_seconds(proc.pid), time.monotonic()
         period, k, published = 1.0 / rate, 0, 0
         while k * period < duration:
             wait = t0 + k * period - time.monotonic()
@@ -86,7 +80,7 @@ def record(node, folder: Path, name: str, topics: dict, rate: float, duration: f
                 published += 1
             k += 1
         time.sleep(1.0)  # the last reliable samples
-        cpu = (cpu_seconds(proc.pid) - cpu0) / (time.monotonic() - t0)
+        cpu = (_procs.cpu_seconds(proc.pid) - cpu0) / (time.monotonic() - t0)
         interrupt(proc, timeout=10)
     finally:
         if proc.poll() is None:
@@ -95,11 +89,6 @@ def record(node, folder: Path, name: str, topics: dict, rate: float, duration: f
         node.destroy_publisher(p)
     recorded = bags.bag_info(bag).message_count
     return {"published": published, "recorded": recorded, "lost": published - recorded, "cpu": cpu}
-
-
-def _busy():
-    while True:
-        pass
 
 
 def main(argv=None) -> int:
@@ -111,6 +100,7 @@ def main(argv=None) -> int:
                         help="KEEP_LAST depth of the publishers (default: the contract's MEASUREMENT_PUBLISH)")
     parser.add_argument("--busy", type=int, default=0, help="busy-loop processes competing for the cores")
     args = parser.parse_args(argv)
+    _procs.ros_environment()
 
     import rclpy
     from rclpy.node import Node
@@ -128,11 +118,7 @@ def main(argv=None) -> int:
                                                      velocity=[1.0] * 4, effort=[0.1] * 4),
             contract.GENERATOR_POWER: Float64(data=1.0),
             contract.CC_COMMAND: Float64(data=0.5)}
-    import multiprocessing
-
-    hogs = [multiprocessing.Process(target=_busy, daemon=True) for _ in range(args.busy)]
-    for h in hogs:
-        h.start()
+    hogs = _procs.busy_loops(args.busy)
     rclpy.init()
     node = Node("bench_recorder")
     results = {}
@@ -143,7 +129,7 @@ def main(argv=None) -> int:
         results["record_burst"] = record(node, folder, "burst", {contract.JOINT_STATES: joint_state()},
                                          args.burst_rate, min(args.duration, 10.0), args.publisher_depth)
     for h in hogs:
-        h.terminate()
+        h.kill()
     node.destroy_node()
     rclpy.shutdown()
     results["busy"], results["publisher_depth"] = args.busy, args.publisher_depth or contract.MEASUREMENT_PUBLISH.depth

@@ -30,38 +30,14 @@ import tempfile
 import time
 from pathlib import Path
 
-# DDS isolated from whatever else runs on the machine (as the tests do): localhost, a domain of our own
-os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-os.environ.setdefault("ROS_DOMAIN_ID", str(100 + os.getpid() % 100))
-
 ROOT = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))  # the checkout's gyropto_ros first
+sys.path.insert(0, str(ROOT / "bench"))
 
-PING, PONG = "/bench/ping", "/bench/pong"
-
-
-def _qos():
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
-
-    return QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST)
+import _procs  # noqa: E402
 
 
 # ---- child roles ----------------------------------------------------------------------------------------
-def role_pong() -> int:
-    import rclpy
-    from std_msgs.msg import Float64
-
-    rclpy.init()
-    node = rclpy.create_node("bench_pong")
-    pub = node.create_publisher(Float64, PONG, _qos())
-    node.create_subscription(Float64, PING, lambda m: pub.publish(m), _qos())
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    return 0
-
-
 def role_responder(out: Path) -> int:
     """Answer each joint_states with one cc_command; on SIGINT write the arrival times and the last
     simulator diagnostics to ``out`` (JSON)."""
@@ -102,60 +78,6 @@ def role_responder(out: Path) -> int:
 
 
 # ---- measurements ---------------------------------------------------------------------------------------
-def _child(role: str, *extra: str, log: Path, script: str = __file__) -> subprocess.Popen:
-    """``script --role role extra…`` as a child process (a bench script's own roles), output to ``log``."""
-    return subprocess.Popen([sys.executable, script, "--role", role, *extra], stdout=open(log, "ab"),
-                            stderr=subprocess.STDOUT, start_new_session=True)
-
-
-def _stop(proc: subprocess.Popen, timeout: float = 10.0) -> None:
-    from gyropto_ros.io.processes import interrupt  # SIGINT, wait, kill if it hangs
-
-    interrupt(proc, timeout=timeout)
-
-
-def ping_pong(n: int, logs: Path) -> dict:
-    import numpy as np
-    import rclpy
-    from rclpy.executors import SingleThreadedExecutor
-    from std_msgs.msg import Float64
-
-    pong = _child("pong", log=logs / "pong.log")
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    node = rclpy.create_node("bench_ping", context=ctx)
-    got = []
-    pub = node.create_publisher(Float64, PING, _qos())
-    node.create_subscription(Float64, PONG, lambda m: got.append(m.data), _qos())
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    try:
-        deadline = time.monotonic() + 30
-        while not got and time.monotonic() < deadline:  # until the pong answers
-            pub.publish(Float64(data=-1.0))
-            ex.spin_once(timeout_sec=0.1)
-        if not got:
-            raise RuntimeError("the pong process never answered")
-        for _ in range(20):  # drain the echoes of the start-up pings
-            ex.spin_once(timeout_sec=0.01)
-        rtt = []
-        for i in range(n):
-            got.clear()
-            t0 = time.perf_counter()
-            pub.publish(Float64(data=float(i)))
-            while not got:
-                ex.spin_once(timeout_sec=1.0)
-            rtt.append(time.perf_counter() - t0)
-        rtt = np.array(rtt)
-        return {"round_trips": n, "rate_hz": float(n / rtt.sum()), "rtt_p50_ms": float(1e3 * np.median(rtt)),
-                "rtt_p99_ms": float(1e3 * np.quantile(rtt, 0.99))}
-    finally:
-        ex.shutdown()
-        node.destroy_node()
-        rclpy.shutdown(context=ctx)
-        _stop(pong)
-
-
 def sim_run(mode: str, duration: float, logs: Path, priority: int = 0) -> dict:
     import numpy as np
 
@@ -163,7 +85,7 @@ def sim_run(mode: str, duration: float, logs: Path, priority: int = 0) -> dict:
 
     tag = f"{mode}{priority or ''}"
     out = logs / f"responder_{tag}.json"
-    responder = _child("responder", "--out", str(out), log=logs / f"responder_{tag}.log")
+    responder = _procs.child(__file__, "responder", "--out", str(out), log=logs / f"responder_{tag}.log")
     wave = start("wave_node", *ros_arguments({"use_sim_time": True, "preset": "two_harmonic"}),
                  log_path=logs / f"wave_{tag}.log")
     time.sleep(1.0)
@@ -173,11 +95,11 @@ def sim_run(mode: str, duration: float, logs: Path, priority: int = 0) -> dict:
     try:
         code = sim.wait(timeout=60 + 5 * duration)
     except subprocess.TimeoutExpired:
-        _stop(sim)
+        _procs.stop(sim)
         code = None
     time.sleep(0.5)
-    _stop(responder)
-    _stop(wave)
+    _procs.stop(responder)
+    _procs.stop(wave)
     if code != 0:
         raise RuntimeError(f"sim_node ({tag}) exit {code}: {(logs / f'sim_{tag}.log').read_text()[-2000:]}")
     data = json.loads(out.read_text())
@@ -194,7 +116,7 @@ def sim_run(mode: str, duration: float, logs: Path, priority: int = 0) -> dict:
             "lateness_p99_ms": float(diag.get("lateness_p99_ms", "nan")),
             "lateness_max_ms": float(diag.get("lateness_max_ms", "nan")),
             "deadline_misses": int(diag.get("deadline_misses", -1)),
-            "arrival_jitter_p99_ms": float(1e3 * np.quantile(np.abs(d - period), 0.99)),
+            "arrival_jitter_p99_ms": 1e3 * _procs.quantile(np.abs(d - period), 0.99),
             "arrival_jitter_max_ms": float(1e3 * np.max(np.abs(d - period))),
             "arrival_gaps_over_2T": int(np.sum(d > 2 * period)),
         })
@@ -203,7 +125,7 @@ def sim_run(mode: str, duration: float, logs: Path, priority: int = 0) -> dict:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--role", choices=("pong", "responder"), help=argparse.SUPPRESS)
+    p.add_argument("--role", choices=("responder",), help=argparse.SUPPRESS)
     p.add_argument("--out", type=Path, help=argparse.SUPPRESS)
     p.add_argument("--pings", type=int, default=5000, help="ping-pong round trips")
     p.add_argument("--lockstep-duration", type=float, default=30.0, help="sim seconds in lockstep")
@@ -212,8 +134,7 @@ def main(argv=None) -> int:
                    help="also run real time at this SCHED_FIFO priority (real_time_priority); 0 = skip")
     p.add_argument("--smoke", action="store_true", help="tiny run (500 pings, 1 s lockstep, 2 s real time)")
     args = p.parse_args(argv)
-    if args.role == "pong":
-        return role_pong()
+    _procs.ros_environment()
     if args.role == "responder":
         return role_responder(args.out)
     if args.smoke:
@@ -221,7 +142,7 @@ def main(argv=None) -> int:
 
     with tempfile.TemporaryDirectory(prefix="bench_sim_") as tmp:
         logs = Path(tmp)
-        pp = ping_pong(args.pings, logs)
+        pp = _procs.ping_pong(args.pings, logs)
         lock = sim_run("lockstep", args.lockstep_duration, logs)
         rt = sim_run("real_time", args.real_time_duration, logs)
         rt_fifo = sim_run("real_time", args.real_time_duration, logs, priority=args.priority) if args.priority else None
