@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""The closed loop of the real nodes over ROS: lockstep speed (issue 9, figure 2) and real-time round trip,
+"""The closed loop of the real nodes over ROS: lockstep speed (figure 2 of docs/benchmarks.md) and real-time round trip,
 jitter and CPU (figure 4).
 
 ``wave_node``, ``sim_node`` and ``controller_node`` (and ``bag_record`` with ``--record``) run as processes

@@ -1,4 +1,4 @@
-# GyroPTO device: the reduced-scale placeholder set of shared/PHYSICS.md §5. SI units.
+# GyroPTO device: a reduced-scale placeholder set (docs/model.md §10). SI units.
 # Values marked PLACEHOLDER stand in for the unknown rig values (documented engineering choices);
 # replace them with measured ones. Loaded and validated by gyropto_ros.model.load_device.
 
@@ -25,7 +25,7 @@ pto:
   generator_cg: 8.0e-4          # c_g [N m s]  PLACEHOLDER, calibrated (see calibration below)
   generator_location: flywheel  # flywheel (option A, default) | spin_shaft (option B), 4-DOF only
 
-# Seed reproduction (shared/PHYSICS.md §7): the seas and initial state with which the three seed targets
+# Seed reproduction (docs/model.md §9): the seas and initial state with which the three seed targets
 # hold together for generator_cg above. Chosen by scripts/calibrate_seed.py; see docs/model.md.
 # The seas themselves are presets of config/sea_states.yaml (one source of truth).
 calibration:

@@ -1,4 +1,4 @@
-# Hydrodynamics of the float (PHYSICS.md §4; equations and conventions: docs/model_hydro.md).
+# Hydrodynamics of the float (equations and conventions: docs/model_hydro.md).
 # Body coordinates here (surge x along the waves, heave z up, per unit motion); load_hydrodynamics()
 # multiplies by the lever: coefficients by a², excitation by ±a (gyropto_ros/model/hydro.py).
 # The geometry and water (d, c, rho, g) and K1, K3 come from config/gyropto.yaml; the BEM table must

@@ -22,7 +22,6 @@ sea_states:
     phase: 0.0
 
   # Two-harmonic sea of the physics calibration: η = 0.10 cos(πt) + 0.08 cos(0.8πt + 0.7) m.
-  # (H1a may retune the second amplitude here.)
   two_harmonic:
     kind: harmonics
     components:
@@ -39,7 +38,7 @@ sea_states:
     ramp_duration: 10.0
 
   # The design sea of the main job (`gyropto demo`): strong enough that the calibrated placeholder device
-  # synchronises (PHYSICS §6 lock condition N c_g ≤ Jp ω0 Φc; the lab seas above are too weak for it, see
+  # synchronises (lock condition N c_g ≤ Jp ω0 Φc, docs/model.md §5; the lab seas above are too weak for it, see
   # docs/control.md §5). Hs is large for a 0.5 m float: a PLACEHOLDER until rig data sets the scale.
   jonswap_design:
     kind: jonswap

@@ -223,8 +223,8 @@ class ControllerNode(LifecycleNode):
 
     def on_timer(self) -> None:
         """The watchdog. Re-armed for the deadline (last accepted arrival + watchdog_timeout) rather than reset by
-        every measurement: a reset per measurement cost an extra wake-up each (6 % of a core at 1 kHz), this
-        fires a few times per timeout and still finds the deadline to the scheduler's precision."""
+        every measurement, which would cost a wake-up per measurement: this fires a few times per timeout and still
+        finds the deadline to the scheduler's precision."""
         if not self.active:
             return
         now = now_seconds(self)

@@ -142,7 +142,7 @@ class SimNode(Node):
         self._wait_for_first_wave()
         self.core.warm_up()
         # Everything built so far (numpy, scipy, numba, the model) moves out of the collector's sight: a full
-        # collection over it took ~60 ms, a burst of missed real-time periods (docs/simulator.md)
+        # collection over it would miss a burst of real-time periods (docs/simulator.md)
         gc.collect()
         gc.freeze()
         if not self._spin_until(self.core.waves_ready, self.config.wave_timeout):

@@ -104,9 +104,9 @@ class WaveNode(Node):
 
     def _follow_time_source(self) -> None:
         """Take /clock once, reliably. With use_sim_time rclpy's TimeSource subscribes to /clock itself (best
-        effort, depth 1: in lockstep it fell 7+ periods behind). Taking every /clock twice
-        cost 10 % of a core, so its subscription is replaced by ours (``CLOCK_QOS``, reliable), which sets the
-        node's clock as the TimeSource would (``ROSClock.set_ros_time_override``)."""
+        effort, depth 1: it falls behind in lockstep), and taking every /clock twice costs CPU, so its
+        subscription is replaced by ours (``CLOCK_QOS``, reliable), which sets the node's clock as the
+        TimeSource would (``ROSClock.set_ros_time_override``)."""
         for sub in list(self.subscriptions):
             if sub.topic_name == contract.CLOCK:
                 self.destroy_subscription(sub)

@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Scan the seed calibration (shared/PHYSICS.md §7): generator c_g, the second amplitude A2 of the
+"""Scan the seed calibration (docs/model.md §9): generator c_g, the second amplitude A2 of the
 two-harmonic sea and the initial ring phase ψ(0), judging each combination on the three seed targets:
 
 1. harmonic T = 2 s, η0 = 0.1 m, 3-DOF, 200 s: ring 3.14 ± 0.02, flywheel 70.82 ± 0.5 rad/s (last 60 s),

@@ -34,7 +34,7 @@ sys.path.insert(0, str(ROOT))
 
 
 def device_geometry():
-    """(diameter, cylinder height, density, gravity) from config/gyropto.yaml, or the PHYSICS §5 values."""
+    """(diameter, cylinder height, density, gravity) from config/gyropto.yaml, or the placeholder values."""
     try:
         from gyropto_ros.model.parameters import load_device
 
@@ -109,7 +109,7 @@ def main(argv=None):
     p.add_argument("--omega-max", type=float, default=20.0, help="[rad/s]")
     p.add_argument("--n-omega", type=int, default=100)
     p.add_argument("--extra", type=float, nargs="*", default=[1.5, 2.0, np.pi, 4.0, 6.0],
-                   help="frequencies added to the grid [rad/s] (default: those of the PHYSICS.md §4 table)")
+                   help="frequencies added to the grid [rad/s] (default: those of test/test_hydro.py's table)")
     p.add_argument("--panel", type=float, default=0.02, help="largest panel radius [m]")
     p.add_argument("--out", type=Path, default=ROOT / "config" / "hydro_bem.npz")
     args = p.parse_args(argv)

@@ -1,7 +1,7 @@
 """Stand-ins for the hydrodynamics and excitation used by the model tests (test/test_model_*.py).
 
-Numbers from shared/PHYSICS.md §4 (half-submerged sphere R = 0.25 m, lever a = 1 m). They keep the model
-tests independent of the BEM data: the tests pin the mechanics, not the hydrodynamic coefficients.
+Numbers of the reference table of test/test_hydro.py (half-submerged sphere R = 0.25 m, lever a = 1 m). They
+keep the model tests independent of the BEM data: the tests pin the mechanics, not the hydrodynamic coefficients.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ def placeholder_hydro(device, radiation=True, stiffness_yaw=None):
 class HarmonicExcitation:
     """M(t) = Re Σ X_k η̂_k e^{−iω_k t} with X per component (N m/m); pitch from heave, yaw from −surge."""
 
-    # PHYSICS §4 table at ω = π (a = 1 m): |X3| 1381 N/m at −4.3°, |X1| 446 N/m at −89°
+    # the reference table at ω = π (a = 1 m): |X3| 1381 N/m at −4.3°, |X1| 446 N/m at −89°
     X_PITCH = 1381.0 * np.exp(-1j * np.deg2rad(4.3))
     X_YAW = -446.0 * np.exp(-1j * np.deg2rad(89.0))
 

@@ -104,7 +104,8 @@ def model_run():
 
     device = load_device()
     model = GyroptoModel(device, placeholder_hydro(device), dof=4)
-    # PHYSICS §7: η = 0.10 cos(πt) + 0.08 cos(0.8πt + 0.7) m, ψ(0) = 3.5 rad, ψ̇(0) = −ω0
+    # the seed two-harmonic sea (docs/model.md §9): η = 0.10 cos(πt) + 0.08 cos(0.8πt + 0.7) m,
+    # ψ(0) = 3.5 rad, ψ̇(0) = −ω0
     sea = HarmonicExcitation([math.pi, 0.8 * math.pi], [0.10, 0.08], [0.0, 0.7])
     x0 = model.initial_state(ring=3.5, ring_speed=-math.pi)
     return simulate(model, sea, 60.0, 0.005, coupling_cc=0.052, x0=x0)

@@ -1,4 +1,4 @@
-"""Excitation moments: spectral reference, tables, and the η-stream impulse response (issue 5: ≤ 2 % RMS)."""
+"""Excitation moments: spectral reference, tables, and the η-stream impulse response (≤ 2 % RMS)."""
 
 import math
 import time
@@ -27,7 +27,7 @@ def hydro():
 
 @pytest.fixture(scope="module")
 def lab_sea():
-    """The lab JONSWAP of issue 5: Hs 0.1 m, Tp 2 s, γ 3.3, 256 components (0.5–5 f_p), no ramp."""
+    """The lab JONSWAP of the accuracy requirement: Hs 0.1 m, Tp 2 s, γ 3.3, 256 components (0.5–5 f_p), no ramp."""
     return waves.jonswap(0.10, 2.0, 3.3, seed=1, n_components=256)
 
 
@@ -110,7 +110,7 @@ def test_tabulated_excitation_refuses_times_outside_the_table_and_bad_tables():
 
 
 def test_elevation_excitation_matches_spectral_on_the_lab_jonswap_within_2_percent(hydro, lab_sea):
-    """Issue 5: η at 50 Hz, default windows (preview 2 s, history 2 s); measured 0.05 % (pitch), 0.37 %
+    """The accuracy requirement: η at 50 Hz, default windows (preview 2 s, history 2 s); measured 0.05 % (pitch), 0.37 %
     (yaw) at the samples and the same at 1 ms through the cubic table."""
     spectral = SpectralExcitation(hydro, lab_sea)
     elevation = ElevationExcitation(hydro, 0.02)

@@ -19,9 +19,9 @@ from gyropto_ros.model.hydro import (
 
 ROOT = Path(__file__).resolve().parent.parent
 
-# shared/PHYSICS.md §4 (placeholder capytaine run, half-submerged sphere R = 0.25 m, deep water):
+# The reference table (a first placeholder capytaine run, half-submerged sphere R = 0.25 m, deep water):
 # ω, A11, B11, A33, B33, |X1|, phase X1 [deg], |X3|, phase X3 [deg]
-PHYSICS_TABLE = [
+REFERENCE_TABLE = [
     (1.5, 17.3, 0.011, 29.2, 5.8, 109, -90.0, 1783, -0.3),
     (2.0, 17.7, 0.083, 28.7, 12.3, 191, -90.0, 1680, -0.8),
     (3.14, 19.3, 1.70, 25.1, 32.2, 446, -89.0, 1381, -4.3),
@@ -50,8 +50,8 @@ def _at(bem, omega):
     return i
 
 
-@pytest.mark.parametrize("row", PHYSICS_TABLE, ids=[f"omega={r[0]}" for r in PHYSICS_TABLE])
-def test_stored_bem_table_agrees_with_physics_md_table(bem, row):
+@pytest.mark.parametrize("row", REFERENCE_TABLE, ids=[f"omega={r[0]}" for r in REFERENCE_TABLE])
+def test_stored_bem_table_agrees_with_the_reference_table(bem, row):
     w, a11, b11, a33, b33, x1, p1, x3, p3 = row
     i = _at(bem, w)
     assert bem.added_mass_surge[i] == pytest.approx(a11, rel=0.03)
@@ -65,7 +65,7 @@ def test_stored_bem_table_agrees_with_physics_md_table(bem, row):
     assert math.degrees(np.angle(bem.excitation_heave[i])) == pytest.approx(p3, abs=1.5)
 
 
-def test_stored_infinite_frequency_added_masses_agree_with_physics_md(bem):
+def test_stored_infinite_frequency_added_masses_agree_with_the_reference(bem):
     assert bem.added_mass_inf_heave == pytest.approx(16.5, rel=0.03)
     # surge: our mesh study gives 9.43, 9.31, 9.19, 9.12 kg at panels 0.04 … 0.015 m (→ ≈ 8.9 kg), so the
     # placeholder's 8.5 kg looks low; the stored (0.02 m) value is 8 % above it

@@ -27,7 +27,7 @@ def test_reproduce_writes_four_figures_and_a_summary_with_every_target_passed(tm
 
 def test_reproduce_reports_failure_when_the_generator_is_outside_the_lock_window(tmp_path):
     data = yaml.safe_load((config_dir() / "gyropto.yaml").read_text())
-    data["pto"]["generator_cg"] = 1.5e-3  # > Jp ω0 Φc / N: no harmonic lock (PHYSICS §6)
+    data["pto"]["generator_cg"] = 1.5e-3  # > Jp ω0 Φc / N: no harmonic lock (docs/model.md §5)
     device = tmp_path / "gyropto.yaml"
     device.write_text(yaml.safe_dump(data))
     rc = main(["reproduce", "--out", str(tmp_path / "out"), "--device", str(device)])

@@ -1,5 +1,5 @@
-"""Seed reproduction (shared/PHYSICS.md §7) with the calibration of config/gyropto.yaml and the sea presets
-of config/sea_states.yaml: the three targets of issue 3 hold together."""
+"""Seed reproduction (docs/model.md §9) with the calibration of config/gyropto.yaml and the sea presets
+of config/sea_states.yaml: the three seed targets hold together."""
 
 import numpy as np
 import pytest

@@ -3,7 +3,7 @@
 State ``x = [θ, θ̇, θ̈, ϑ, ϑ̇]``: spin-axis angle, speed and acceleration, flywheel angle and speed
 [rad, rad/s, rad/s²]. Measurements: the spin-axis and flywheel encoder angles ``z = [θ, ϑ]`` [rad].
 
-Process model (continuous time, PHYSICS §3 flywheel equation with the gyroscopic ``u̇`` term unmodelled):
+Process model (continuous time, the flywheel equation of docs/model.md §5 with the gyroscopic ``u̇`` term unmodelled):
 
     θ⃛ = w_θ                                   white jerk, density ``spin_axis_jerk_density`` [rad²/s⁵]
     ϑ̈ = −(c_c (ϑ̇ − θ̇) + c_g ϑ̇) / Jp + w_ϑ      c_c = the *applied* coupling, density
@@ -17,8 +17,8 @@ predicted to better than π (a re-initialisation is forced when the predicted an
 ``AMBIGUOUS_ANGLE_STD``). Slip ``ϑ̇ − θ̇`` [rad/s] and its variance follow from the state and covariance.
 
 The filter's two steps are written out here (``_Kalman``: predict, and the Joseph-form update, the forms
-filterpy's ``KalmanFilter`` uses): importing filterpy pulled in scipy.stats and cost 0.9 s of every
-controller start-up, for two matrix products (docs/benchmarks.md).
+filterpy's ``KalmanFilter`` uses), so the controller starts without importing filterpy and scipy.stats
+for two matrix products (the start-up cost: docs/benchmarks.md).
 """
 
 from __future__ import annotations

@@ -82,8 +82,8 @@ class ClosedLoop:
         self.recorded_clock = 0  # /clock messages in the bag so far (the recorder's diagnostics)
         self._observer.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diagnostics,
                                            contract.DIAGNOSTICS_QOS)
-        # The observer samples: it sleeps, then takes what is queued (only the newest /clock matters). Woken by
-        # every /clock (880/s in lockstep) through rclpy's executor it took 25-30 % of a core from the loop.
+        # The observer samples: it sleeps, then takes what is queued (only the newest /clock matters), rather
+        # than waking on every /clock and taking CPU from the loop (docs/benchmarks.md).
         self._pump = NodePump(self._observer)
 
     def _on_clock(self, msg) -> None:

@@ -1,6 +1,6 @@
 """``gyropto reproduce --out DIR``: the seed paper's four figures (batch model, no ROS) and a summary table.
 
-Runs, with the device of ``config/gyropto.yaml`` and its ``calibration:`` section (shared/PHYSICS.md §7):
+Runs, with the device of ``config/gyropto.yaml`` and its ``calibration:`` section (docs/model.md §9):
 
 - Fig. 4: 3-DOF, harmonic sea (T = 2 s, η0 = 0.1 m), 200 s;
 - Fig. 5: 3-DOF, the two-harmonic sea, 300 s;
@@ -84,7 +84,7 @@ def summarize(result, omega0: float, last: float = LAST) -> dict:
     }
 
 
-# seed targets (PHYSICS §7 / issue 3): case -> list of (description, check(summary) -> bool)
+# the seed targets (docs/model.md §9): case -> list of (description, check(summary) -> bool)
 TARGETS = {
     "3dof_harmonic": [
         ("ring mean 3.14 ± 0.02 rad/s (last 60 s)", lambda s: abs(s["ring_speed_mean"] - 3.14) <= 0.02),

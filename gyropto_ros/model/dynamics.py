@@ -1,5 +1,5 @@
 """Equations of motion of the GyroPTO: the 3-DOF model (seed eq. 3) and the 4-DOF model with the magnetic
-coupling (shared/PHYSICS.md §2–3), with the linear hydrodynamic moments of §4. Derivation: docs/model.md.
+coupling, with the linear hydrodynamic moments of docs/model_hydro.md. Derivation: docs/model.md.
 
 Conventions (written once):
 

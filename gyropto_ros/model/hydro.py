@@ -1,4 +1,4 @@
-"""Hydrodynamic moments on the float in lever coordinates (PHYSICS §4; derivation in docs/model_hydro.md).
+"""Hydrodynamic moments on the float in lever coordinates (derivation in docs/model_hydro.md).
 
 Conventions, written once here:
 

@@ -1,7 +1,7 @@
 """Device parameters of the GyroPTO (``config/gyropto.yaml``) as a frozen, validated dataclass.
 
-Names follow STYLE.md; symbols of shared/PHYSICS.md in brackets. SI units throughout.
-Derived inertias (PHYSICS §2–3):
+Names as in docs/model.md, the paper's symbols in brackets. SI units throughout.
+Derived inertias (docs/model.md §3):
 
 - ``inertia_float`` J1 = float + lever + gyro masses about the joint + ring and flywheel diametral inertias,
 - ``inertia_gyro`` J3 = Jp − Jd,
@@ -22,7 +22,7 @@ GENERATOR_LOCATIONS = ("flywheel", "spin_shaft")
 
 @dataclass(frozen=True)
 class SeedCalibration:
-    """The seed reproduction (PHYSICS §7), from ``calibration:``: the harmonic and two-harmonic seas (preset
+    """The seed reproduction (docs/model.md §9), from ``calibration:``: the harmonic and two-harmonic seas (preset
     names of ``config/sea_states.yaml``) and the initial state: ring angle ``initial_ring`` ψ(0) [rad] and
     ``initial_ring_speed`` ψ̇(0) in units of the sea's peak frequency ω0 (its sign = sense of rotation);
     the flywheel starts at N ψ̇(0), the float at rest.
@@ -36,7 +36,7 @@ class SeedCalibration:
 
 @dataclass(frozen=True)
 class DeviceParameters:
-    """GyroPTO device (PHYSICS §5). Every value validated on construction (ConfigError names key and range)."""
+    """GyroPTO device (config/gyropto.yaml). Every value validated on construction (ConfigError names key and range)."""
 
     float_diameter: float  # d [m]
     float_cylinder_height: float  # c [m]
@@ -72,7 +72,7 @@ class DeviceParameters:
                 f"inertia_flywheel_polar ({self.inertia_flywheel_polar}) (a disc-like flywheel, J3 = Jp − Jd > 0)")
         choice({"generator_location": self.generator_location}, "generator_location", GENERATOR_LOCATIONS, src)
 
-    # derived quantities (PHYSICS §2–4)
+    # derived quantities (docs/model.md §3, docs/model_hydro.md)
     @property
     def inertia_float(self) -> float:
         """J1 [kg m²]: float, lever and gyro masses about the joint plus ring and flywheel diametral inertias."""
