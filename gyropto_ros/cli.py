@@ -26,8 +26,8 @@ def main(argv=None) -> int:
             module = importlib.import_module(module_name)
         except ModuleNotFoundError as exc:
             if exc.name != module_name:
-                raise
-            continue  # a job not built yet
+                raise  # an import inside the job failed: that error is the one to see
+            raise SystemExit(f"gyropto: the module of job '{name}', {module_name}, is not installed") from exc
         modules[name] = module
         p = sub.add_parser(name, help=help_text, description=help_text)
         module.add_arguments(p)

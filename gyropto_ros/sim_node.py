@@ -15,7 +15,7 @@ import math
 import os
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -34,7 +34,6 @@ BUSY_WAIT = 3e-4  # s: real time spins the last bit before a deadline instead of
 FIRST_WAVE_CLOCK_PERIOD = 0.5  # s wall: /clock is re-sent while waiting for the first η sample
 FLUSH = 0.3  # s wall: spin before exiting at the end of `duration`, so reliable messages get out
 ACK_TIMEOUT = 10.0  # s wall: at most this long for reliable subscribers to acknowledge everything
-LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
 
 
 class SimNode(Node):
@@ -84,7 +83,7 @@ class SimNode(Node):
         if level != self._last_level:  # a change of level is logged once, each way
             log_at(self.get_logger(), ("info", "warning", "error")[level], f"status: {message}")
             self._last_level = level
-        publish_status(self, self._pub_diagnostics, LEVELS[level], message, values)
+        publish_status(self, self._pub_diagnostics, level, message, values)
 
     # ---- publishing --------------------------------------------------------------------------------------
     def publish_clock(self) -> None:

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 PKG = Path(__file__).resolve().parent.parent / "gyropto_ros"
-PURE = ["model", "waves", "control", "sim", "metrics.py", "config.py"]
+PURE = ["model", "waves", "control", "sim", "metrics.py", "config.py", "levels.py"]
 
 
 def imported_modules(path: Path) -> set[str]:

@@ -8,7 +8,7 @@ from sim_helpers import ShiftConverter, feed, make_core
 
 from gyropto_ros.config import ConfigError
 from gyropto_ros.sim import CouplingLimiter, SimConfig, WaveStream, parameter_defaults
-from gyropto_ros.sim.core import ERROR, OK, WARN
+from gyropto_ros.levels import ERROR, OK, WARN
 
 PARAMS = dict(parameter_defaults(), command_timeout=1.0, velocity_noise=[0.01] * 5)  # config/sim.yaml + device
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from sim_helpers import feed, make_core
 
-from gyropto_ros.sim.core import OK, WARN
+from gyropto_ros.levels import OK, WARN
 from gyropto_ros.model.validity import MAX_ANGLE, MAX_DRAFT_FRACTION, float_motion
 
 

@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 from typing import Sequence
 
+from gyropto_ros import levels
 from gyropto_ros.contract import FLYWHEEL, FLYWHEEL_INDEX, JOINT_NAMES, SPIN_AXIS, SPIN_AXIS_INDEX
 from gyropto_ros.control.config import ControllerConfig
 from gyropto_ros.control.estimator import Estimate, SlipEstimator
@@ -46,7 +47,6 @@ MAX_ABS_ANGLE = 1.0e9  # [rad] sanity bound on encoder angles (163 days at 70 ra
 ENCODERS = ((SPIN_AXIS_INDEX, SPIN_AXIS), (FLYWHEEL_INDEX, FLYWHEEL))  # the ones the estimator uses
 N_JOINTS = len(JOINT_NAMES)
 # DiagnosticStatus levels (diagnostic_msgs), written here so the core decides them without importing ROS
-OK_LEVEL, WARN_LEVEL, ERROR_LEVEL, STALE_LEVEL = 0, 1, 2, 3
 
 
 class Mode(str, Enum):
@@ -57,8 +57,8 @@ class Mode(str, Enum):
     STALE = "stale"  # measurements stopped: the safe c_c
 
 
-LEVELS = {Mode.WAITING: WARN_LEVEL, Mode.TRACKING: OK_LEVEL, Mode.HOLDING: WARN_LEVEL, Mode.FAULT: ERROR_LEVEL,
-          Mode.STALE: STALE_LEVEL}
+LEVELS = {Mode.WAITING: levels.WARN, Mode.TRACKING: levels.OK, Mode.HOLDING: levels.WARN, Mode.FAULT: levels.ERROR,
+          Mode.STALE: levels.STALE}
 
 
 @dataclass(frozen=True)

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 from gyropto_ros.control.config import ControllerConfig
 
-WAITING, OK, STALE = "waiting", "ok", "stale"
+WAITING, FED, STALE = "waiting", "ok", "stale"  # no measurement yet; measurements within the timeout; none
 
 
 @dataclass
@@ -27,12 +27,12 @@ class Watchdog:
         """An accepted measurement arrived at ``arrival`` [s]; True when this ends a stale period."""
         resumed = self.state == STALE
         self.last = arrival
-        self.state = OK
+        self.state = FED
         return resumed
 
     def check(self, now: float) -> bool:
         """True exactly once, when the measurements become stale at ``now`` [s]."""
-        if self.state == OK and self.last is not None and now - self.last >= self.config.watchdog_timeout:
+        if self.state == FED and self.last is not None and now - self.last >= self.config.watchdog_timeout:
             self.state = STALE
             self.stale_events += 1
             return True
@@ -40,7 +40,7 @@ class Watchdog:
 
     def remaining(self, now: float) -> float | None:
         """Seconds from ``now`` until the measurements go stale, or None (waiting, or stale already)."""
-        if self.state != OK or self.last is None:
+        if self.state != FED or self.last is None:
             return None
         return self.last + self.config.watchdog_timeout - now
 

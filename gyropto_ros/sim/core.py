@@ -17,6 +17,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from gyropto_ros.config import check_range
+from gyropto_ros.levels import ERROR, OK, WARN
 from gyropto_ros.model.excitation import TabulatedExcitation
 from gyropto_ros.model.sensors import SensorModel
 from gyropto_ros.model.validity import float_motion
@@ -26,8 +27,6 @@ from gyropto_ros.sim.elevation import WaveStream
 LATENESS_WINDOW = 60.0  # s of periods over which the real-time lateness quantiles are reported
 MOTION_SAMPLES = 120  # diagnostics updates over which the float's motion statistics are taken
 
-# diagnostic levels (diagnostic_msgs/DiagnosticStatus values)
-OK, WARN, ERROR = 0, 1, 2
 
 
 class CouplingLimiter:
