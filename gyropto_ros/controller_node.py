@@ -34,7 +34,7 @@ from std_msgs.msg import Float64, Float64MultiArray
 from gyropto_ros.config import ConfigError
 from gyropto_ros.control import Controller, ControllerConfig
 from gyropto_ros.control.config import node_parameters
-from gyropto_ros import parameters
+from gyropto_ros import levels, parameters
 from gyropto_ros.io import contract
 from gyropto_ros.io.convert import joint_effort, joint_positions, now_seconds, stamp_seconds
 from gyropto_ros.io.node_support import (
@@ -274,14 +274,12 @@ class ControllerNode(LifecycleNode):
             level, message, values = DiagnosticStatus.WARN, "unconfigured: not commanding", {}
         else:
             level, message, values = c.diagnostics()
-            level = bytes([level])
             if note and note in message:
                 note = ""  # the event is the mode's reason: the message says it once
             if not self.active:
                 level, message = DiagnosticStatus.WARN, f"{self._lifecycle_state()}: not commanding"
             elif c.mode != self.last_mode:
-                log = {0: "info", 1: "warning", 2: "error", 3: "warning"}[values["level"]]
-                log_at(self.get_logger(), log, f"{note + ': ' if note else ''}{message}")
+                log_at(self.get_logger(), levels.LOG[level], f"{note + ': ' if note else ''}{message}")
                 self.last_mode = c.mode
         if note:
             message = f"{note}; {message}"
