@@ -16,16 +16,19 @@ Prints one JSON line, then a table. ``--duration 5`` is a quick smoke run.
 from __future__ import annotations
 
 import os
+import sys
+from pathlib import Path
 
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")  # one core
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import _procs  # noqa: E402
+
+if __name__ == "__main__":  # run as a script: one thread each for numpy's BLAS and numba, before they load
+    _procs.one_core()
 
 import argparse  # noqa: E402
 import json  # noqa: E402
 import platform  # noqa: E402
-import sys  # noqa: E402
 import time  # noqa: E402
-from pathlib import Path  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # the checkout's gyropto_ros first
 
@@ -33,11 +36,9 @@ import numpy as np  # noqa: E402
 
 from gyropto_ros.model import (  # noqa: E402
     DEFAULT_STEP,
-    GyroptoModel,
     SpectralExcitation,
     TabulatedExcitation,
-    load_device,
-    load_hydrodynamics,
+    build_plant,
     simulate,
 )
 from gyropto_ros.waves import load_sea_state  # noqa: E402
@@ -50,10 +51,9 @@ def main(argv=None) -> int:
     p.add_argument("--repeat", type=int, default=3, help="best of N")
     args = p.parse_args(argv)
 
-    device = load_device()
-    hydro = load_hydrodynamics(device)
+    plant = build_plant(dof=4)
+    hydro, model = plant.hydro, plant.model
     sea = load_sea_state(args.preset)
-    model = GyroptoModel(device, hydro, dof=4)
     x0 = model.initial_state(ring=3.5, ring_speed=-sea.peak_frequency)
     spectral = SpectralExcitation(hydro, sea)
     simulate(model, spectral, 0.1, x0=x0)  # compile the kernel (cached on disk afterwards)

@@ -34,9 +34,9 @@ from std_msgs.msg import Float64, Float64MultiArray
 from gyropto_ros.config import ConfigError
 from gyropto_ros.control import Controller, ControllerConfig
 from gyropto_ros.control.config import node_parameters
-from gyropto_ros import parameters
+from gyropto_ros import levels, parameters
 from gyropto_ros.io import contract
-from gyropto_ros.io.convert import joint_effort, joint_positions, stamp_seconds
+from gyropto_ros.io.convert import joint_effort, joint_positions, now_seconds, stamp_seconds
 from gyropto_ros.io.node_support import (
     declare,
     destroy_lifecycle_state_machine,
@@ -166,7 +166,7 @@ class ControllerNode(LifecycleNode):
     def command_safe(self, why: str) -> bool:
         """Publish the safe c_c and wait until every reliable subscriber acknowledged it, at most
         ``safe_ack_timeout`` s; says so in the log and on /diagnostics. True when delivered."""
-        cc = self.controller.hold_safe(self.get_clock().now().nanoseconds * 1e-9, why)
+        cc = self.controller.hold_safe(now_seconds(self), why)
         self.publish_command(cc)
         readers = self.pub_command.get_subscription_count()
         timeout = self.params["safe_ack_timeout"]
@@ -206,7 +206,7 @@ class ControllerNode(LifecycleNode):
             return
         positions = joint_positions(msg, self.joint_names)
         applied = joint_effort(msg, self.params["cc_applied_joint"])
-        arrival = self.get_clock().now().nanoseconds * 1e-9
+        arrival = now_seconds(self)
         if self.params["stamp_source"] == "arrival":
             stamp = arrival
         else:
@@ -223,11 +223,11 @@ class ControllerNode(LifecycleNode):
 
     def on_timer(self) -> None:
         """The watchdog. Re-armed for the deadline (last accepted arrival + watchdog_timeout) rather than reset by
-        every measurement: a reset per measurement cost an extra wake-up each (6 % of a core at 1 kHz), this
-        fires a few times per timeout and still finds the deadline to the scheduler's precision."""
+        every measurement, which would cost a wake-up per measurement: this fires a few times per timeout and still
+        finds the deadline to the scheduler's precision."""
         if not self.active:
             return
-        now = self.get_clock().now().nanoseconds * 1e-9
+        now = now_seconds(self)
         remaining = self.controller.watchdog.remaining(now)
         if remaining is not None and remaining > WATCHDOG_SLACK:
             self._arm_watchdog(remaining)
@@ -274,14 +274,12 @@ class ControllerNode(LifecycleNode):
             level, message, values = DiagnosticStatus.WARN, "unconfigured: not commanding", {}
         else:
             level, message, values = c.diagnostics()
-            level = bytes([level])
             if note and note in message:
                 note = ""  # the event is the mode's reason: the message says it once
             if not self.active:
                 level, message = DiagnosticStatus.WARN, f"{self._lifecycle_state()}: not commanding"
             elif c.mode != self.last_mode:
-                log = {0: "info", 1: "warning", 2: "error", 3: "warning"}[values["level"]]
-                log_at(self.get_logger(), log, f"{note + ': ' if note else ''}{message}")
+                log_at(self.get_logger(), levels.LOG[level], f"{note + ': ' if note else ''}{message}")
                 self.last_mode = c.mode
         if note:
             message = f"{note}; {message}"

@@ -1,6 +1,6 @@
 """sim_node: the GyroPTO model on ROS 2, driven by the wave topic, in lockstep or in real time.
 
-A thin shell over ``gyropto_ros.model.sim_core.SimCore`` (docs/simulator.md): parameters (defaults from
+A thin shell over ``gyropto_ros.sim.SimCore`` (docs/simulator.md): parameters (defaults from
 ``config/sim.yaml`` and the device file) → ``SimConfig`` → ``build_core`` → subscriptions that hand η samples
 and ``c_c`` commands to the core → a loop owned by the main thread that integrates one control period at a
 time and publishes ``joint_states`` (measured, with the applied c_c as the ``coupling`` entry), ``sim/truth``,
@@ -15,7 +15,7 @@ import math
 import os
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rclpy.duration import Duration
 from rclpy.node import Node
@@ -28,13 +28,12 @@ from gyropto_ros.parameters import SIM
 from gyropto_ros.io.convert import stamp_seconds, time_msg
 from gyropto_ros.io.node_support import declare, log_at, publish_status, run_node
 from gyropto_ros.io.wait import subscription_pump
-from gyropto_ros.model.sim_core import NODE_KEY, SimConfig, build_core, parameter_defaults
+from gyropto_ros.sim import NODE_KEY, SimConfig, build_core, parameter_defaults
 
 BUSY_WAIT = 3e-4  # s: real time spins the last bit before a deadline instead of sleeping through it
 FIRST_WAVE_CLOCK_PERIOD = 0.5  # s wall: /clock is re-sent while waiting for the first η sample
 FLUSH = 0.3  # s wall: spin before exiting at the end of `duration`, so reliable messages get out
 ACK_TIMEOUT = 10.0  # s wall: at most this long for reliable subscribers to acknowledge everything
-LEVELS = (DiagnosticStatus.OK, DiagnosticStatus.WARN, DiagnosticStatus.ERROR)
 
 
 class SimNode(Node):
@@ -84,7 +83,7 @@ class SimNode(Node):
         if level != self._last_level:  # a change of level is logged once, each way
             log_at(self.get_logger(), ("info", "warning", "error")[level], f"status: {message}")
             self._last_level = level
-        publish_status(self, self._pub_diagnostics, LEVELS[level], message, values)
+        publish_status(self, self._pub_diagnostics, level, message, values)
 
     # ---- publishing --------------------------------------------------------------------------------------
     def publish_clock(self) -> None:
@@ -142,7 +141,7 @@ class SimNode(Node):
         self._wait_for_first_wave()
         self.core.warm_up()
         # Everything built so far (numpy, scipy, numba, the model) moves out of the collector's sight: a full
-        # collection over it took ~60 ms, a burst of missed real-time periods (docs/simulator.md)
+        # collection over it would miss a burst of real-time periods (docs/simulator.md)
         gc.collect()
         gc.freeze()
         if not self._spin_until(self.core.waves_ready, self.config.wave_timeout):

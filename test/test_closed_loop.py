@@ -16,7 +16,9 @@ import pytest
 
 from gyropto_ros.io import bags, contract
 from gyropto_ros.io.closed_loop import ClosedLoop
-from gyropto_ros.jobs import report
+from gyropto_ros.io.convert import set_stamp, stamp_seconds
+from gyropto_ros.io.processes import wait_until
+from gyropto_ros.jobs.analyze import record_from_bag
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -29,7 +31,7 @@ T["diagnostics"] = contract.DIAGNOSTICS
 
 
 def _stamp(msg) -> float:
-    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+    return stamp_seconds(msg.header.stamp)
 
 
 def _diag_values(bag, node="sim_node"):
@@ -95,7 +97,7 @@ def test_the_applied_cc_reported_with_each_measurement_is_the_controllers_previo
 
 
 def test_slip_estimate_tracks_the_true_slip(harmonic):
-    record = report.record_from_bag(harmonic["bag"], omega0=OMEGA0)
+    record = record_from_bag(harmonic["bag"], omega0=OMEGA0)
     assert record.slip_estimate is not None and record.slip_true is not None
     keep = record.t >= 5.0  # after the estimator's start-up
     err = record.slip_estimate[keep] - record.slip_true[keep]
@@ -155,14 +157,12 @@ def test_nan_burst_on_the_wave_stream_is_rejected_and_the_run_continues(tmp_path
         try:
             node = Node("nan_injector", namespace=contract.NAMESPACE, context=context)
             pub = node.create_publisher(PointStamped, contract.WAVE_ELEVATION, contract.WAVE_STREAM)
-            deadline = time.monotonic() + 5.0
             # the sim and the recorder subscribe: wait until both matched (the recorder alone would ack too)
-            while pub.get_subscription_count() < 2 and time.monotonic() < deadline:
-                time.sleep(0.05)
+            wait_until(lambda: pub.get_subscription_count() >= 2, 5.0)
             for k in range(20):  # stamps on the wave grid, ahead of the clock within the wave preview
                 msg = PointStamped()
                 t_ns = int(round((loop.sim_time + 3.0 + k / 50.0) * 50)) * 20_000_000
-                msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(t_ns, 1_000_000_000)
+                set_stamp(msg.header.stamp, t_ns)
                 msg.point.z = float("nan")
                 pub.publish(msg)
             from rclpy.duration import Duration

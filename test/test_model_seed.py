@@ -1,11 +1,11 @@
-"""Seed reproduction (shared/PHYSICS.md §7) with the calibration of config/gyropto.yaml and the sea presets
-of config/sea_states.yaml: the three targets of issue 3 hold together."""
+"""Seed reproduction (docs/model.md §9) with the calibration of config/gyropto.yaml and the sea presets
+of config/sea_states.yaml: the three seed targets hold together."""
 
 import numpy as np
 import pytest
 
 from gyropto_ros import metrics
-from gyropto_ros.jobs.reproduce import check_targets, seed_run, seed_sea, summarise
+from gyropto_ros.jobs.reproduce import check_targets, seed_run, seed_sea, summarize
 from gyropto_ros.model import SpectralExcitation, load_device, load_hydrodynamics
 
 DEVICE = load_device()
@@ -20,7 +20,7 @@ def runs():
                                       ("4dof_two_harmonic", 4, "two_harmonic", 300.0)):
         sea = seed_sea(kind, DEVICE)
         result = seed_run(dof, sea, duration, DEVICE, HYDRO, SpectralExcitation(HYDRO, sea))
-        out[name] = (result, summarise(result, sea.peak_frequency), sea)
+        out[name] = (result, summarize(result, sea.peak_frequency), sea)
     return out
 
 

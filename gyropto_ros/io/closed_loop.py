@@ -17,6 +17,7 @@ from typing import Mapping
 
 from gyropto_ros.config import config_path
 from gyropto_ros.io import contract
+from gyropto_ros.io.convert import stamp_seconds
 from gyropto_ros.io.processes import interrupt, ros_arguments, start, wait_for_node
 from gyropto_ros.parameters import PARAMETER_FILES
 # Start order for a lossless recording: the recorder, the controller, then the sim, which waits for the first
@@ -80,12 +81,12 @@ class ClosedLoop:
         self.recorded_clock = 0  # /clock messages in the bag so far (the recorder's diagnostics)
         self._observer.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diagnostics,
                                            contract.DIAGNOSTICS_QOS)
-        # The observer samples: it sleeps, then takes what is queued (only the newest /clock matters). Woken by
-        # every /clock (880/s in lockstep) through rclpy's executor it took 25-30 % of a core from the loop.
+        # The observer samples: it sleeps, then takes what is queued (only the newest /clock matters), rather
+        # than waking on every /clock and taking CPU from the loop (docs/benchmarks.md).
         self._pump = NodePump(self._observer)
 
     def _on_clock(self, msg) -> None:
-        self.sim_time = msg.clock.sec + 1e-9 * msg.clock.nanosec
+        self.sim_time = stamp_seconds(msg.clock)
 
     def _on_diagnostics(self, msg) -> None:
         for s in msg.status:

@@ -1,6 +1,6 @@
 """``gyropto reproduce --out DIR``: the seed paper's four figures (batch model, no ROS) and a summary table.
 
-Runs, with the device of ``config/gyropto.yaml`` and its ``calibration:`` section (shared/PHYSICS.md §7):
+Runs, with the device of ``config/gyropto.yaml`` and its ``calibration:`` section (docs/model.md §9):
 
 - Fig. 4: 3-DOF, harmonic sea (T = 2 s, η0 = 0.1 m), 200 s;
 - Fig. 5: 3-DOF, the two-harmonic sea, 300 s;
@@ -50,36 +50,21 @@ def seed_sea(kind: str, device):
     return load_sea_state(cal.harmonic_sea if kind == "harmonic" else cal.two_harmonic_sea)
 
 
-def seed_initial_state(model, omega0: float, initial_ring: float | None = None,
-                       initial_ring_speed: float | None = None):
-    """ψ(0), ψ̇(0) = factor·ω0 from the calibration (or the arguments), ϑ̇(0) = Nψ̇(0), float at rest."""
-    cal = model.device.calibration
-    ring = cal.initial_ring if initial_ring is None else initial_ring
-    factor = cal.initial_ring_speed if initial_ring_speed is None else initial_ring_speed
-    return model.initial_state(ring=ring, ring_speed=factor * omega0)
-
-
 def seed_run(dof: int, sea, duration: float, device=None, hydro=None, excitation=None,
              initial_ring: float | None = None, initial_ring_speed: float | None = None, coupling_cc=None):
-    """One seed run: ``simulate`` of the ``dof`` model in ``sea`` from the calibrated initial state.
-    ``excitation``: an excitation object (default ``SpectralExcitation(hydro, sea)``)."""
-    from gyropto_ros.model import GyroptoModel, load_device, simulate
+    """One seed run: ``simulate`` of the ``dof`` plant (``model.build_plant``; ``device`` default
+    config/gyropto.yaml) in ``sea`` from the calibrated start (``Plant.seed_state``; ``initial_ring_speed``
+    is a factor of ω0). ``excitation``: an excitation object (default ``SpectralExcitation(hydro, sea)``)."""
+    from gyropto_ros.model import SpectralExcitation, build_plant, simulate
 
-    device = load_device() if device is None else device
-    if hydro is None:
-        from gyropto_ros.model import load_hydrodynamics
-
-        hydro = load_hydrodynamics(device)
+    plant = build_plant("gyropto.yaml" if device is None else device, dof, hydro)
     if excitation is None:
-        from gyropto_ros.model import SpectralExcitation
-
-        excitation = SpectralExcitation(hydro, sea)
-    model = GyroptoModel(device, hydro, dof=dof)
-    x0 = seed_initial_state(model, sea.peak_frequency, initial_ring, initial_ring_speed)
-    return simulate(model, excitation, duration, coupling_cc=coupling_cc, x0=x0)
+        excitation = SpectralExcitation(plant.hydro, sea)
+    x0 = plant.seed_state(sea.peak_frequency, initial_ring, initial_ring_speed)
+    return simulate(plant.model, excitation, duration, coupling_cc=coupling_cc, x0=x0)
 
 
-def summarise(result, omega0: float, last: float = LAST) -> dict:
+def summarize(result, omega0: float, last: float = LAST) -> dict:
     """Numbers of one run: means over the last ``last`` s (ring speed |ψ̇|, flywheel |ϑ̇|, power),
     power ripple std/mean there, loss-of-sync time [s] (None: kept) and the fraction of time in sync."""
     t = result.t
@@ -99,7 +84,7 @@ def summarise(result, omega0: float, last: float = LAST) -> dict:
     }
 
 
-# seed targets (PHYSICS §7 / issue 3): case -> list of (description, check(summary) -> bool)
+# the seed targets (docs/model.md §9): case -> list of (description, check(summary) -> bool)
 TARGETS = {
     "3dof_harmonic": [
         ("ring mean 3.14 ± 0.02 rad/s (last 60 s)", lambda s: abs(s["ring_speed_mean"] - 3.14) <= 0.02),
@@ -179,17 +164,17 @@ def add_arguments(parser):
 
 
 def run(args) -> int:
-    from gyropto_ros.model import load_device, load_hydrodynamics
+    from gyropto_ros.model import build_plant
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    device = load_device(args.device)
-    hydro = load_hydrodynamics(device)
+    plant = build_plant(args.device)
+    device = plant.device
     rows = []
     for case in CASES:
         sea = seed_sea(case.sea, device)
-        result = seed_run(case.dof, sea, case.duration, device, hydro)
-        s = summarise(result, sea.peak_frequency)
+        result = seed_run(case.dof, sea, case.duration, device, plant.hydro)
+        s = summarize(result, sea.peak_frequency)
         checks = check_targets(case.name, s)
         rows.append((case, s, checks))
         _plot(out / f"{case.name}.png", case, result, device, sea)
