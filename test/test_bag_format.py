@@ -7,12 +7,12 @@ in that order, yaml-cpp's block style, QoS policies by name (qos.cpp, version 9)
 """
 
 import json
-import struct
 import textwrap
 from pathlib import Path
 
 import pytest
 import yaml
+from bag_helpers import mcap_channels, mcap_metadata
 
 METADATA_KEYS = ["version", "storage_identifier", "duration", "starting_time", "message_count",
                  "topics_with_message_count", "compression_format", "compression_mode", "relative_file_paths",
@@ -126,52 +126,6 @@ def write_bag(path: Path):
 def bag(tmp_path, monkeypatch):
     monkeypatch.delenv("ROS_DISTRO", raising=False)
     return write_bag(tmp_path / "bag")
-
-
-# ---- MCAP, read record by record (https://mcap.dev/spec) -----------------------------------------------------
-def _string(body: bytes, i: int) -> tuple[str, int]:
-    n = struct.unpack_from("<I", body, i)[0]
-    return body[i + 4:i + 4 + n].decode(), i + 4 + n
-
-
-def _map(body: bytes, i: int) -> dict[str, str]:
-    n = struct.unpack_from("<I", body, i)[0]
-    i, end, out = i + 4, i + 4 + n, {}
-    while i < end:
-        key, i = _string(body, i)
-        out[key], i = _string(body, i)
-    return out
-
-
-def mcap_records(path: Path):
-    """(opcode, body) of the file's top-level records; the channels and metadata of the summary among them."""
-    data = path.read_bytes()
-    assert data[:8] == b"\x89MCAP0\r\n" and data[-8:] == b"\x89MCAP0\r\n", "not an MCAP file"
-    pos = 8
-    while pos < len(data) - 8:
-        op, n = data[pos], struct.unpack_from("<Q", data, pos + 1)[0]
-        yield op, data[pos + 9:pos + 9 + n]
-        pos += 9 + n
-
-
-def mcap_channels(path: Path) -> dict[str, tuple[str, dict[str, str]]]:
-    """{topic: (message encoding, metadata)} of the summary's channel records."""
-    out = {}
-    for op, body in mcap_records(path):
-        if op == 0x04:
-            topic, i = _string(body, 4)
-            encoding, i = _string(body, i)
-            out[topic] = (encoding, _map(body, i))
-    return out
-
-
-def mcap_metadata(path: Path) -> dict[str, dict[str, str]]:
-    out = {}
-    for op, body in mcap_records(path):
-        if op == 0x0C:
-            name, i = _string(body, 0)
-            out[name] = _map(body, i)
-    return out
 
 
 # ---- metadata.yaml ---------------------------------------------------------------------------------------------

@@ -251,9 +251,9 @@ def test_in_a_namespace_relative_names_resolve_there(bag_context, tmp_path):
     proc = start("bag_play", "--ros-args", "-r", "__ns:=/rig7", "-p", f"bag:={bag}", "-p", "as_fast_as_possible:=true",
                  "-p", "topics:=[generator/power]", "-p", "remap:=['generator/power:=replayed']", log_dir=tmp_path)
     try:
-        assert spin_until(node, lambda: len(rx.values) >= 20 or proc.poll() not in (None, 0), 30.0), \
+        assert wait_until(lambda: len(rx.values) >= 20 or proc.poll() not in (None, 0), 30.0, spin=node), \
             (tmp_path / "bag_play.log").read_text()
-        spin_until(node, lambda: proc.poll() is not None, 30.0)
+        wait_until(lambda: proc.poll() is not None, 30.0, spin=node)
     finally:
         if proc.poll() is None:
             interrupt(proc)

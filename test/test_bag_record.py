@@ -2,7 +2,7 @@
 
 import pytest
 import yaml
-from bag_helpers import ENV, RECORDED, context_in_domain, new_context, record_contract_bag
+from bag_helpers import ENV, RECORDED, context_in_domain, mcap_channels, new_context, record_contract_bag
 
 from gyropto_ros.io.processes import interrupt, start, wait_until
 
@@ -228,7 +228,6 @@ def test_the_offers_are_stored_as_a_jazzy_recorder_stores_discovered_ones(record
     """What discovery reports of an rclpy publisher: history and depth unknown, durations it did not set infinite
     (RMW_DURATION_INFINITE, not Foxy's 2147483647/4294967295), policies by name; in metadata.yaml and in the
     MCAP channel alike."""
-    from test_bag_format import mcap_channels
 
     from gyropto_ros.io import contract
 
@@ -250,9 +249,9 @@ def test_the_offers_are_stored_as_a_jazzy_recorder_stores_discovered_ones(record
 def _call(node, srv_type, name, request, timeout=10.0):
     client = node.create_client(srv_type, name)
     try:
-        assert spin_until(node, client.service_is_ready, timeout), f"{name} is not served"
+        assert wait_until(client.service_is_ready, timeout, spin=node), f"{name} is not served"
         future = client.call_async(request)
-        assert spin_until(node, future.done, timeout), f"{name} did not answer"
+        assert wait_until(future.done, timeout, spin=node), f"{name} did not answer"
         return future.result()
     finally:
         node.destroy_client(client)
@@ -275,7 +274,7 @@ def test_in_a_namespace_it_records_that_namespace_and_serves_its_parameters(bag_
     proc = start("bag_record", "--ros-args", "-r", "__ns:=/rig7", "-p", f"output:={bag}", log_dir=tmp_path)
     log = tmp_path / "bag_record.log"
     try:
-        assert spin_until(node, lambda: ours.get_subscription_count() > 0, 20.0), log.read_text()
+        assert wait_until(lambda: ours.get_subscription_count() > 0, 20.0, spin=node), log.read_text()
         got = _call(node, GetParameters, "/rig7/bag_record/get_parameters",
                     GetParameters.Request(names=["topics", "discovery_period"]))
         assert list(got.values[0].string_array_value) == ["*", "/diagnostics", "/clock"]
@@ -290,8 +289,10 @@ def test_in_a_namespace_it_records_that_namespace_and_serves_its_parameters(bag_
         for k in range(20):
             ours.publish(Float64(data=float(k)))
             other.publish(Float64(data=-1.0))
-            spin_until(node, lambda: False, 0.01)
-        spin_until(node, lambda: False, 0.5)  # a discovery period or more: the other device's topic is seen too
+            wait_until(lambda: False, 0.01, spin=node)
+        # an absence is judged over a window: 5 discovery periods in which the recorder would take the other
+        # device's topic if its patterns matched it
+        wait_until(lambda: False, 0.5, spin=node)
         code, _ = interrupt(proc, timeout=10.0)
     finally:
         if proc.poll() is None:

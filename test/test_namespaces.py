@@ -9,7 +9,10 @@ import time
 
 import numpy as np
 import pytest
-from sim_ros import Spinner, seconds, wait_until
+from sim_ros import Spinner
+
+from gyropto_ros.io.convert import stamp_seconds
+from gyropto_ros.io.processes import wait_until
 
 pytestmark = pytest.mark.ros
 
@@ -54,7 +57,7 @@ class Watcher:
                                       contract.DIAGNOSTICS_QOS)
 
     def _add(self, rows, msg):
-        stamp = seconds(msg.header.stamp) if msg is not None else None
+        stamp = stamp_seconds(msg.header.stamp) if msg is not None else None
         with self.lock:
             rows.append((time.monotonic(), stamp))
 
@@ -96,7 +99,7 @@ def test_two_namespaced_loops_side_by_side(ros_context, tmp_path):
                                     overrides=overrides, namespace=rig, clock_topic="clock").start()
         t0 = time.monotonic()  # both loops run from here
         enough = lambda: all(len(watcher.since(watcher.joint_states[r], t0)) >= 400 for r in RIGS)  # noqa: E731
-        ran = wait_until(enough, 25.0)
+        ran = wait_until(enough, 25.0)  # the Spinner thread delivers the messages
         for loop in loops.values():
             loop.check_alive(allow_exit=())
         graph = {rig: {name: (watcher.node.get_publishers_info_by_topic(contract.resolve(name, rig)),
