@@ -13,8 +13,12 @@ Prints one JSON line, then a table. ``--duration 2`` is a quick smoke run.
 
 from __future__ import annotations
 
+import argparse
+import json
 import os
+import platform
 import sys
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -22,11 +26,6 @@ import _procs  # noqa: E402
 
 if __name__ == "__main__":  # run as a script: one thread each for numpy's BLAS and numba, before they load
     _procs.one_core()
-
-import argparse  # noqa: E402
-import json  # noqa: E402
-import platform  # noqa: E402
-import time  # noqa: E402
 
 import numpy as np  # noqa: E402
 
