@@ -40,7 +40,8 @@ import _procs  # noqa: E402
 # ---- child roles ----------------------------------------------------------------------------------------
 def role_responder(out: Path) -> int:
     """Answer each joint_states with one cc_command; on SIGINT write the arrival times and the last
-    simulator diagnostics to ``out`` (JSON)."""
+    simulator diagnostics to ``out`` (JSON). ``out`` with the suffix ``.ready`` appears once its
+    subscriptions and publisher exist. It exits as the nodes do (``run_node``: the stop between callbacks)."""
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from sensor_msgs.msg import JointState
@@ -48,47 +49,61 @@ def role_responder(out: Path) -> int:
 
     from gyropto_ros.io import contract
     from gyropto_ros.io.convert import stamp_seconds
+    from gyropto_ros.io.node_support import run_node
+    from gyropto_ros.io.wait import NodePump
 
-    rclpy.init()
-    node = rclpy.create_node("bench_responder", namespace=contract.NAMESPACE)
-    pub = node.create_publisher(Float64, contract.CC_COMMAND, contract.COMMAND)
     arrivals: list[float] = []
     stamps: list[float] = []
     diagnostics: dict = {}
     reply = Float64(data=0.052)
 
-    def on_joint_states(msg):
-        pub.publish(reply)
-        arrivals.append(time.monotonic())
-        stamps.append(stamp_seconds(msg.header.stamp))
+    def build():
+        node = rclpy.create_node("bench_responder", namespace=contract.NAMESPACE)
+        pub = node.create_publisher(Float64, contract.CC_COMMAND, contract.COMMAND)
 
-    def on_diagnostics(msg):
-        for s in msg.status:
-            if s.name.rsplit("/", 1)[-1] == "sim_node":
-                diagnostics.update({kv.key: kv.value for kv in s.values})
+        def on_joint_states(msg):
+            pub.publish(reply)
+            arrivals.append(time.monotonic())
+            stamps.append(stamp_seconds(msg.header.stamp))
 
-    node.create_subscription(JointState, contract.JOINT_STATES, on_joint_states, contract.MEASUREMENT_SUBSCRIBE)
-    node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diagnostics, contract.DIAGNOSTICS_QOS)
+        def on_diagnostics(msg):
+            for s in msg.status:
+                if s.name.rsplit("/", 1)[-1] == "sim_node":
+                    diagnostics.update({kv.key: kv.value for kv in s.values})
+
+        node.create_subscription(JointState, contract.JOINT_STATES, on_joint_states,
+                                 contract.MEASUREMENT_SUBSCRIBE)
+        node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, on_diagnostics, contract.DIAGNOSTICS_QOS)
+        ready_file(out).touch()
+        return node
+
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
-    out.write_text(json.dumps({"arrivals": arrivals, "stamps": stamps, "diagnostics": diagnostics}))
-    return 0
+        return run_node(build, spin=lambda node, stop: NodePump(node, stop=stop).spin())
+    finally:
+        out.write_text(json.dumps({"arrivals": arrivals, "stamps": stamps, "diagnostics": diagnostics}))
+
+
+def ready_file(out: Path) -> Path:
+    return out.with_suffix(".ready")
 
 
 # ---- measurements ---------------------------------------------------------------------------------------
 def sim_run(mode: str, duration: float, logs: Path, priority: int = 0) -> dict:
     import numpy as np
 
-    from gyropto_ros.io.processes import ros_arguments, start
+    from gyropto_ros.io.processes import ros_arguments, start, wait_until
 
     tag = f"{mode}{priority or ''}"
     out = logs / f"responder_{tag}.json"
     responder = _procs.child(__file__, "responder", "--out", str(out), log=logs / f"responder_{tag}.log")
     wave = start("wave_node", *ros_arguments({"use_sim_time": True, "preset": "two_harmonic"}),
                  log_path=logs / f"wave_{tag}.log")
-    time.sleep(1.0)
+    # the sim starts once the responder is there: under load its start-up can take longer than the run
+    if not wait_until(ready_file(out).exists, 60.0, proc=responder):
+        for proc in (responder, wave):
+            _procs.stop(proc)
+        raise RuntimeError(f"the responder ({tag}) never became ready: "
+                           f"{(logs / f'responder_{tag}.log').read_text()[-2000:]}")
     sim = start("sim_node", *ros_arguments({"mode": mode, "duration": float(duration),
                                             "real_time_priority": int(priority)}),
                 log_path=logs / f"sim_{tag}.log")
