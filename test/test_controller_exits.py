@@ -156,8 +156,16 @@ def test_every_exit_delivers_the_safe_cc_20_of_20(kind, ros_context, tmp_path):
                 time.sleep(0.3)  # the safe command on its way; then the finalized node is stopped
                 for proc in procs.values():
                     proc.send_signal(signal.SIGINT)
+            if kind.startswith("exception"):  # each raises once its law has moved 20 times: under load that
+                # can take a while after the feeder saw its first moved command
+                wait_until(lambda ps=procs: all(p.poll() is not None for p in ps.values()), 90.0)
             for ns, proc in procs.items():
-                code = proc.wait(timeout=20.0)
+                try:
+                    code = proc.wait(timeout=20.0)
+                except subprocess.TimeoutExpired:
+                    problems.append((ns, "still running", "moved" if feeder.moved(ns) else "never moved",
+                                     (tmp_path / f"{ns}.log").read_text(errors="replace")[-800:]))
+                    continue
                 log = (tmp_path / f"{ns}.log").read_text(errors="replace")
                 expected = 1 if kind.startswith("exception") else 0
                 if kind.startswith("exception"):
