@@ -1,41 +1,103 @@
-"""``gyropto evaluate`` (gyropto_ros/jobs/evaluate.py): the verdict logic, and one short closed-loop case."""
+"""``gyropto evaluate`` (gyropto_ros/jobs/evaluate.py): the protocol's seas, cases, targets and short runs."""
 
 import math
 
 import pytest
 
-from gyropto_ros.jobs.evaluate import Case, run_case, summarise
+from gyropto_ros.jobs import evaluate as ev
+from gyropto_ros.jobs.evaluate import CASES, Run, Sea, check_disjoint, run_policy, summarise, targets
 
 
-def row(policy, retention, power, sea="s", seed=1):
-    return {"sea": sea, "seed": seed, "policy": policy, "retention": retention, "mean_power": power,
-            "power_cov": 0.1, "mean_cc": 0.01}
+def test_tuning_and_held_out_seas_are_disjoint_in_seeds_and_in_hs_tp():
+    tuning = ev.tuning_seas() + [Sea(*s) for s in ev.EARLIER_TUNING]
+    assert check_disjoint(tuning, ev.held_out_seas()) == []
 
 
-def test_verdict_passes_when_the_law_beats_0052_and_no_fixed_cc_dominates():
-    results = [row("law", 0.9, 4.0), row("fixed 0.052", 0.4, 2.0), row("fixed 0.01", 0.95, 3.5),
-               row("fixed 0.1", 0.3, 4.5)]
-    v = summarise(results)["verdict"]
-    assert v["pass"] and v["dominated_by"] == []
-    assert v["seas_where_fixed_0.052_loses_sync"] == ["s seed 1"]
+def test_the_disjointness_check_finds_a_shared_seed_and_a_shared_sea():
+    held = ev.held_out_seas()
+    assert check_disjoint([Sea(0.35, 1.7, held[3].seed)], held) == [f"seed {held[3].seed} in both"]
+    assert check_disjoint([Sea(held[0].hs, held[0].tp, 999)], held) == [f"Hs {held[0].hs:g} Tp {held[0].tp:g} in both"]
 
 
-def test_verdict_fails_when_a_fixed_cc_is_better_on_both_retention_and_power():
-    results = [row("law", 0.9, 4.0), row("fixed 0.052", 0.4, 2.0), row("fixed 0.01", 0.92, 4.1)]
-    v = summarise(results)["verdict"]
-    assert not v["pass"] and v["dominated_by"] == ["fixed 0.01"]
+def test_the_held_out_grid_covers_weak_and_long_seas_with_one_seed_each():
+    held = ev.held_out_seas()
+    assert len(held) == 25 and len({s.seed for s in held}) == 25
+    assert {s.hs for s in held} == {0.3, 0.4, 0.5, 0.6, 0.7} and min(s.tp for s in held) == 1.6
+    assert max(s.tp for s in held) == 2.5
+    assert set(ev.mismatch_seas()) <= set(held) and len(ev.mismatch_seas()) == 9
 
 
-def test_verdict_fails_when_fixed_0052_never_loses_sync():
-    results = [row("law", 1.0, 4.0), row("fixed 0.052", 0.95, 3.9)]
-    assert not summarise(results)["verdict"]["pass"]
+def test_steepness_uses_the_deep_water_peak_wavelength():
+    assert Sea(0.5, 2.0, 1).steepness == pytest.approx(0.5 / (9.81 * 4.0 / (2 * math.pi)))
+    assert Sea(0.3, 2.5, 1).steepness < ev.STEEPNESS_LIMIT < Sea(0.7, 1.6, 1).steepness
 
 
-def test_a_short_law_run_in_the_two_harmonic_sea_keeps_sync_with_a_bounded_cc():
-    """25 s of the closed loop (model + sensor model + Controller): in sync after the skip window, the
-    law's c_c inside the configured range, the power positive (≈ 3–4 W in sync, docs/model.md)."""
-    r = run_case(Case("two_harmonic", 0, 0, 0, 0, "law", 0.052, 25.0))
-    assert r["retention"] == pytest.approx(1.0, abs=1e-9)
-    assert 2.5 < r["mean_power"] < 5.0
-    assert 0.005 <= min(r["trace_cc"]) and max(r["trace_cc"]) <= 0.2
-    assert math.isfinite(r["power_cov"])
+def test_the_fixed_sweep_has_twelve_values_with_0005_and_the_seed_value():
+    assert len(ev.FIXED_SWEEP) >= 12 and 0.005 in ev.FIXED_SWEEP and 0.052 in ev.FIXED_SWEEP
+    names = {c.name for c in CASES}
+    assert {"c_g +20 %", "c_g -20 %", "Jp +20 %", "Jp -20 %", "driver +20 %", "driver -20 %", "noise x3",
+            "jitter + 5 % drops"} <= names
+
+
+def agg(ret, power):
+    return {"retention": ret, "net_power": power}
+
+
+def test_targets_met_only_with_margin_over_the_best_fixed_and_near_the_bound():
+    fixed = ["fixed 0.005", "fixed 0.01"]
+    table = {"law": agg(0.90, 4.0), "fixed 0.005": agg(0.80, 3.9), "fixed 0.01": agg(0.84, 3.5),
+             "piecewise bound": agg(0.88, 4.3)}
+    t = targets(table, fixed, n_dominated=3, n_seas=25)
+    assert t["met"] and t["best_fixed"] == "fixed 0.01" and t["retention_margin"] == pytest.approx(0.06)
+    assert not targets(table, fixed, n_dominated=4, n_seas=25)["met"]  # dominated in too many seas
+    assert targets(table, fixed, n_dominated=1, n_seas=9)["dominated_allowed"] == 1
+    table["fixed 0.01"] = agg(0.86, 3.5)  # margin 0.04 < 0.05
+    assert not targets(table, fixed, 0, 25)["beats_best_fixed_by_0.05"]
+    table["fixed 0.01"] = agg(0.84, 3.5)
+    table["piecewise bound"] = agg(0.88, 4.5)  # law at 89 % of the bound's power
+    assert not targets(table, fixed, 0, 25)["within_90_percent_of_bound"]
+    table["piecewise bound"] = agg(0.95, 4.3)  # the bound keeps more sync
+    assert not targets(table, fixed, 0, 25)["within_90_percent_of_bound"]
+    table["fixed 0.005"] = agg(0.90, 4.0)  # as good on both: dominates on the aggregate
+    t = targets(table, fixed, 0, 25)
+    assert not t["not_dominated_on_aggregate"] and t["dominated_by"] == ["fixed 0.005"]
+
+
+def row(case, sea, policy, ret, power, valid=True, steep=0.05):
+    return {"case": case, "sea": sea, "policy": policy, "retention": ret, "net_power": power, "locked": ret,
+            "mean_power": power, "power_cov": 0.1, "mean_cc": 0.01, "valid": valid, "steepness": steep}
+
+
+def test_summary_counts_the_seas_where_a_fixed_cc_dominates_the_law():
+    rs = [row("nominal", "a", "law", 0.9, 4.0), row("nominal", "a", "fixed 0.005", 0.95, 4.1),
+          row("nominal", "b", "law", 0.9, 4.0), row("nominal", "b", "fixed 0.005", 0.95, 3.9)]
+    s = summarise(rs)["nominal"]
+    assert s["dominated_in"] == ["a"]
+    assert s["table"]["best constant"]["net_power"] == pytest.approx(4.0)  # 4.1 in a, 3.9 in b
+
+
+def test_a_fixed_run_under_a_driver_gain_applies_gain_times_the_command():
+    driver = next(c for c in CASES if c.name == "driver +20 %")
+    r = run_policy(Run(Sea(0.5, 2.05, 313), driver, "fixed", 0.01, duration=20.0))
+    assert r["mean_cc"] == pytest.approx(0.012)
+    assert math.isfinite(r["net_power"]) and r["policy"] == "fixed 0.01"
+
+
+def test_net_power_credits_the_change_of_spin_energy():
+    """Net = mean generator power + Δ(½ J2r ψ̇² + ½ Jp ϑ̇²)/T: in a sea too weak to drive the ring the
+    flywheel spins down, the generator power is all drawn from storage, and the net power is about zero."""
+    r = run_policy(Run(Sea(0.02, 2.5, 1), CASES[0], "fixed", 0.052, duration=30.0))
+    assert r["mean_power"] > 1.0 and abs(r["net_power"]) < 0.2 * r["mean_power"]
+
+
+def test_a_short_law_run_with_jitter_and_drops_keeps_sync_and_the_cc_range():
+    case = next(c for c in CASES if c.jitter)
+    r = run_policy(Run(Sea(0.5, 2.05, 313), case, "law", duration=25.0))
+    assert r["retention"] > 0.9 and 0.005 <= min(r["trace_cc"]) and max(r["trace_cc"]) <= 0.2
+
+
+def test_the_piecewise_bound_reruns_to_its_own_schedule():
+    b = ev.piecewise_bound(Sea(0.5, 2.05, 313), CASES[0], 40.0)
+    assert len(b["schedule"]) == 2 and set(b["schedule"]) <= set(ev.PIECEWISE_VALUES)
+    again = run_policy(Run(Sea(0.5, 2.05, 313), CASES[0], "schedule", schedule=tuple(b["schedule"]), duration=40.0))
+    assert again["net_power"] == pytest.approx(b["net_power"])

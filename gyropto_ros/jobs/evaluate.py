@@ -1,289 +1,620 @@
-"""``gyropto evaluate``: the semi-active c_c law against fixed c_c over many seas (batch, no ROS).
+"""``gyropto evaluate``: the evaluation protocol of the semi-active c_c law (batch, no ROS; docs/control.md §5).
 
-Each case is one sea × one policy, run through the 4-DOF model (``model.simulate``) for ``--duration``
-seconds from the seed start (ψ(0) = 3.5 rad, ψ̇(0) = −ω0, ϑ̇(0) = N ψ̇(0)). The law runs the pure
-``control.Controller`` exactly as the node does, fed the encoder angles through the simulator's sensor
-model (``model.sensors``: 4096 counts/rev + noise), once per control period (200 Hz). Fixed policies hold
-one c_c for the whole run.
+The law is judged on seas it was not tuned on, in plants it was not tuned for, against every fixed c_c and
+against the best that hindsight allows:
 
-Metrics (``gyropto_ros.metrics``), over t ≥ ``SKIP`` (one sync window: the start is in sync by
-construction and is not credited): sync retention (fraction of time in sync: the 10 s trailing mean of
-|ψ̇| within ±25 % of the peak frequency ω0), mean generator power [W], and the power's coefficient of
-variation (std/mean). Aggregates are means over all seas. Verdict: the law must beat fixed 0.052 on
-retention at no less mean power, and no fixed c_c may beat it on both.
+- **Seas.** ``TUNING_SEAS`` (the only seas any gain was chosen on) and ``HELD_OUT_SEAS`` (a 5 × 5 grid,
+  Hs 0.3–0.7 m × Tp 1.6–2.5 s, JONSWAP γ 3.3, one seed per sea from ``HELD_OUT_SEED0`` on) are disjoint: no
+  (Hs, Tp) pair and no seed is shared (``check_disjoint``, tested). Each sea's steepness Hs/Lp (deep-water
+  Lp = g Tp²/2π) is reported and flagged beyond ``STEEPNESS_LIMIT``, as is each run's float motion against
+  the model's assumptions (``model.validity``).
+- **Cases.** ``CASES``: the nominal plant and the mismatches — c_g and Jp ± 20 % in the simulated device
+  (the controller keeps its configuration), the coupling driver's gain ± 20 % (applied = gain × command;
+  the controller is told its own command), encoder noise × 3 (the angle-noise σ, quantisation included),
+  and the measurement period's jitter (±20 % of the period) with 5 % of the samples dropped.
+- **Policies.** The law (the pure ``control.Controller`` on the simulated encoder angles, as the node runs
+  it); fixed c_c at each of ``FIXED_SWEEP``; the hindsight bounds, with the sea known: the best constant
+  per sea (the fixed run of highest net power), and a piecewise-constant schedule over ``SEGMENT`` s
+  segments found by a greedy search (``piecewise_bound``).
+- **Metrics** over t ≥ ``SKIP``: sync retention (``gyropto_ros.metrics``: the 10 s mean of |ψ̇| within
+  ±25 % of ω0); the lock view (``locked``: that mean at or above the band's lower edge, a lock above the band
+  counting as success); **net power** [W]: the mean generator power plus the change of the kinetic
+  energy stored in the spin of the ring and the flywheel over the window divided by its length (energy
+  drawn from the flywheel's start speed is not credited as harvest, energy banked in it is);
+  the power's coefficient of variation.
+- **Targets** (``targets``) per case: the law is not dominated by any fixed c_c on the aggregate (mean
+  retention, mean net power); its mean retention is ≥ the best fixed c_c's + 0.05 at no less mean power
+  (best = highest mean retention); it is dominated (a fixed c_c at least as good on both) in at most 3 of
+  the 25 held-out seas (scaled to the case's number of seas); its mean power is ≥ 90 % of the piecewise
+  bound's at equal or better mean retention.
 
-Outputs in ``--out``: ``evaluation.json`` (every case), ``evaluation.md`` (tables), ``evaluation.png``.
+Every number of the device, the sensors, the start and the control rate comes from the configuration
+(``config/gyropto.yaml``, ``sim.yaml``, ``controller.yaml``).
+Outputs in ``--out``: ``evaluation.json`` (every run), ``evaluation.md`` (the tables), ``pareto_<case>.png``.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
+import math
 import os
 import time
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
 SKIP = 10.0  # [s] metrics start after one sync window
-FIXED_SWEEP = (0.005, 0.01, 0.015, 0.02, 0.03, 0.052, 0.1)  # [N m s]
-SEED_CC = 0.052
-# JONSWAP seas (Hs [m], Tp [s], γ): lab-scale, energetic enough to drive the lock, irregular enough to break it
-JONSWAP_SEAS = ((0.4, 1.8, 3.3), (0.5, 1.8, 3.3), (0.6, 1.8, 3.3), (0.5, 2.0, 3.3), (0.5, 2.2, 3.3))
-SEEDS = (11, 12, 13, 14)  # held out: the law was tuned on seeds 1–2 (docs/control.md)
-RAMP = 10.0  # [s] cosine ramp of the JONSWAP seas
-SENSOR_COUNTS = 4096
-SENSOR_NOISE = 1.0e-4  # [rad]
+SEGMENT = 20.0  # [s] segment of the piecewise-constant hindsight schedule
+LOOKAHEAD = 20.0  # [s] the greedy search scores each segment's value over the segment and this long after
+FIXED_SWEEP = (0.005, 0.006, 0.0075, 0.009, 0.01, 0.0125, 0.015, 0.02, 0.025, 0.03, 0.052, 0.1)  # [N m s]
+PIECEWISE_VALUES = (0.005, 0.0075, 0.01, 0.015, 0.02, 0.03, 0.052, 0.1)  # [N m s] candidates per segment
+GAMMA = 3.3
+RAMP = 10.0  # [s] cosine ramp of the seas
+GRAVITY = 9.81  # [m/s²]
+STEEPNESS_LIMIT = 1.0 / 15.0  # Hs/Lp beyond which a sea is steeper than the wind seas of nature (DNV-RP-C205)
+# Held out: a 5 × 5 grid, one seed each (301 …); never used to choose a gain.
+HELD_OUT_HS = (0.3, 0.4, 0.5, 0.6, 0.7)  # [m]
+HELD_OUT_TP = (1.6, 1.825, 2.05, 2.275, 2.5)  # [s]
+HELD_OUT_SEED0 = 301
+# Tuning: the only seas the gains were chosen on (docs/control.md §2): off the held-out grid, seeds 1–4.
+TUNING_HS = (0.35, 0.45, 0.55, 0.65)
+TUNING_TP = (1.7, 1.95, 2.4)
+TUNING_SEEDS = (1, 2)
+# The seas of the law's first tuning (seeds 1–2), kept here so that disjointness covers them too.
+EARLIER_TUNING = tuple((hs, tp, s) for hs, tp in ((0.4, 1.8), (0.5, 1.8), (0.6, 1.8), (0.5, 2.2)) for s in (1, 2))
+# The mismatch cases run on this 3 × 3 sub-grid of the held-out seas (compute; --mismatch-seas all for 25).
+MISMATCH_HS = (0.3, 0.5, 0.7)
+MISMATCH_TP = (1.6, 2.05, 2.5)
 
 
 @dataclass(frozen=True)
-class Case:
-    sea: str  # "jonswap" | "two_harmonic"
-    hs: float
-    tp: float
-    gamma: float
+class Sea:
+    hs: float  # [m]
+    tp: float  # [s]
     seed: int
-    policy: str  # "law" | "fixed"
-    coupling_cc: float  # fixed value, or the law's start value
-    duration: float
-    overrides: tuple = ()  # (key, value) pairs on the controller config (exploration)
+    gamma: float = GAMMA
 
     @property
-    def sea_label(self) -> str:
-        if self.sea == "two_harmonic":
-            return "two-harmonic"
-        return f"JONSWAP Hs {self.hs:g} m Tp {self.tp:g} s γ {self.gamma:g}"
+    def label(self) -> str:
+        return f"Hs {self.hs:g} Tp {self.tp:g} s{self.seed}"
 
     @property
-    def policy_label(self) -> str:
-        return "law" if self.policy == "law" else f"fixed {self.coupling_cc:g}"
+    def steepness(self) -> float:
+        """Hs / Lp with the deep-water peak wavelength Lp = g Tp² / 2π."""
+        return self.hs / (GRAVITY * self.tp ** 2 / (2.0 * math.pi))
 
 
-def _sea(case: Case):
-    from gyropto_ros.waves import jonswap, load_sea_state
-
-    if case.sea == "two_harmonic":
-        return load_sea_state("two_harmonic")
-    return jonswap(case.hs, case.tp, case.gamma, case.seed, ramp_duration=RAMP)
+def held_out_seas() -> list[Sea]:
+    return [Sea(hs, tp, HELD_OUT_SEED0 + i * len(HELD_OUT_TP) + j)
+            for i, hs in enumerate(HELD_OUT_HS) for j, tp in enumerate(HELD_OUT_TP)]
 
 
-_MODEL = None
+def tuning_seas() -> list[Sea]:
+    return [Sea(hs, tp, s) for hs in TUNING_HS for tp in TUNING_TP for s in TUNING_SEEDS]
 
 
-def _model():
-    global _MODEL
-    if _MODEL is None:
-        from gyropto_ros.model import GyroptoModel, load_device, load_hydrodynamics
-
-        device = load_device()
-        hydro = load_hydrodynamics(device)
-        _MODEL = (GyroptoModel(device, hydro, dof=4), hydro)
-    return _MODEL
+def mismatch_seas() -> list[Sea]:
+    return [s for s in held_out_seas() if s.hs in MISMATCH_HS and s.tp in MISMATCH_TP]
 
 
-def run_case(case: Case) -> dict:
-    """One simulation; returns the case's metrics (and a thinned ring-speed trace for the plot)."""
+def check_disjoint(tuning, held_out) -> list[str]:
+    """Why ``tuning`` and ``held_out`` (Seas, or (hs, tp, seed) triples) are not disjoint: a shared seed or a
+    shared (Hs, Tp) pair. Empty: disjoint."""
+    def key(s):
+        return (s.hs, s.tp, s.seed) if isinstance(s, Sea) else tuple(s)
+
+    a, b = [key(s) for s in tuning], [key(s) for s in held_out]
+    out = [f"seed {x} in both" for x in sorted({s[2] for s in a} & {s[2] for s in b})]
+    out += [f"Hs {x[0]:g} Tp {x[1]:g} in both" for x in sorted({s[:2] for s in a} & {s[:2] for s in b})]
+    return out
+
+
+@dataclass(frozen=True)
+class Mismatch:
+    """A plant-mismatch case: factors on the simulated device, the coupling driver and the measurements."""
+
+    name: str
+    generator_cg: float = 1.0  # × the device's c_g
+    inertia_flywheel_polar: float = 1.0  # × the device's Jp
+    driver_gain: float = 1.0  # applied c_c = gain × command
+    noise: float = 1.0  # × the encoders' angle-noise σ (quantisation included)
+    jitter: float = 0.0  # sample instants moved by ±jitter × period (uniform)
+    drop: float = 0.0  # fraction of the samples lost (the held command stays)
+
+    @property
+    def plant(self) -> tuple:
+        return tuple((k, f) for k, f in (("generator_cg", self.generator_cg),
+                                         ("inertia_flywheel_polar", self.inertia_flywheel_polar)) if f != 1.0)
+
+
+CASES = (Mismatch("nominal"),
+         Mismatch("c_g +20 %", generator_cg=1.2), Mismatch("c_g -20 %", generator_cg=0.8),
+         Mismatch("Jp +20 %", inertia_flywheel_polar=1.2), Mismatch("Jp -20 %", inertia_flywheel_polar=0.8),
+         Mismatch("driver +20 %", driver_gain=1.2), Mismatch("driver -20 %", driver_gain=0.8),
+         Mismatch("noise x3", noise=3.0), Mismatch("jitter + 5 % drops", jitter=0.2, drop=0.05))
+
+
+@dataclass(frozen=True)
+class Run:
+    sea: Sea
+    case: Mismatch
+    policy: str  # "law" | "fixed" | "schedule"
+    coupling_cc: float = 0.0  # the fixed value
+    schedule: tuple = ()  # the applied c_c per SEGMENT (policy "schedule")
+    duration: float = 120.0
+    overrides: tuple = ()  # (key, value) pairs on the controller configuration (tuning)
+
+    @property
+    def label(self) -> str:
+        return {"law": "law", "schedule": "piecewise bound"}.get(self.policy, f"fixed {self.coupling_cc:g}")
+
+
+# ---- model assembly ----------------------------------------------------------------------------------------
+@lru_cache(maxsize=8)
+def assemble(plant: tuple = ()):
+    """(model, hydrodynamics, sim config) of the configured device with the ``plant`` factors ((key, factor)
+    pairs on DeviceParameters) applied; cached per process."""
+    from gyropto_ros.config import ros_parameters
+    from gyropto_ros.model import GyroptoModel, load_device, load_hydrodynamics
+    from gyropto_ros.model.sim_core import SimConfig
+
+    device = load_device()
+    if plant:
+        device = dataclasses.replace(device, **{k: getattr(device, k) * f for k, f in plant})
+    hydro = load_hydrodynamics(device)
+    sim = SimConfig.from_parameters(ros_parameters("sim.yaml", "sim_node"))
+    return GyroptoModel(device, hydro, dof=sim.dof), hydro, sim
+
+
+def _excitation(sea: Sea, hydro, duration: float):
+    from gyropto_ros.model import SpectralExcitation
+    from gyropto_ros.waves import jonswap
+
+    spectrum = jonswap(sea.hs, sea.tp, sea.gamma, sea.seed, ramp_duration=RAMP)
+    return spectrum, SpectralExcitation(hydro, spectrum).tabulate(0.0, duration + LOOKAHEAD + 1.0, 0.01)
+
+
+def _start(model, omega0: float):
+    cal = model.device.calibration
+    return model.initial_state(ring=cal.initial_ring, ring_speed=cal.initial_ring_speed * omega0)
+
+
+def _law(run: Run, sim, period: float):
+    """The controller callback of ``simulate``: sensors → (jitter, drops) → Controller → driver gain."""
     from gyropto_ros.control import Controller, load_controller_config
-    from gyropto_ros.metrics import coefficient_of_variation, sync_retention
-    from gyropto_ros.model import SpectralExcitation, simulate
     from gyropto_ros.model.sensors import SensorConfig, SensorModel
 
+    config = load_controller_config()
+    if run.overrides:
+        config = config.replace(**dict(run.overrides))
+    core = Controller(config)
+    s, case = sim.sensor, run.case
+    noise = s.position_noise
+    if case.noise != 1.0:  # total σ × noise: quantisation q/√12 plus the position noise, the rest added here
+        q2 = [(2 * math.pi / c) ** 2 / 12.0 if c else 0.0 for c in s.encoder_counts]
+        noise = tuple(math.sqrt(max(case.noise ** 2 * (qq + n * n) - qq, 0.0)) for qq, n in zip(q2, noise, strict=True))
+    sensors = SensorModel(SensorConfig(s.encoder_counts, noise, s.velocity_noise, run.sea.seed))
+    rng = np.random.default_rng(10_000 + run.sea.seed)
+    state = {"command": config.coupling_cc_safe}
+
+    def controller(t, positions, velocities, cc_applied):
+        shift = case.jitter * period * rng.uniform(-1.0, 1.0) if case.jitter else 0.0
+        dropped = case.drop and rng.uniform() < case.drop
+        if not dropped:
+            measured, _ = sensors.measure(positions + velocities * shift, velocities)
+            state["command"] = core.on_measurement(t + shift, measured, state["command"]).coupling_cc
+        return case.driver_gain * state["command"]
+
+    return controller
+
+
+def run_policy(run: Run) -> dict:
+    """One simulation; the run's metrics (and a thinned trace for the plots)."""
+    from gyropto_ros.model import simulate
+    from gyropto_ros.model.simulate import SimulationResult
+
     t0 = time.perf_counter()
-    model, hydro = _model()
-    sea = _sea(case)
-    omega0 = float(sea.peak_frequency)
-    excitation = SpectralExcitation(hydro, sea).tabulate(0.0, case.duration + 1.0, 0.01)
-    x0 = model.initial_state(ring=3.5, ring_speed=-omega0)
-    controller = None
-    if case.policy == "law":
-        config = load_controller_config()
-        if case.overrides:
-            config = config.replace(**dict(case.overrides))
-        core = Controller(config)
-        sensors = SensorModel(SensorConfig((SENSOR_COUNTS,) * 5, (SENSOR_NOISE,) * 5, (0.0,) * 5, case.seed))
-
-        def controller(t, positions, velocities, cc_applied):
-            measured, _ = sensors.measure(positions, velocities)
-            return core.on_measurement(t, measured, cc_applied).coupling_cc
-
-    result = simulate(model, excitation, case.duration, 0.005, coupling_cc=case.coupling_cc, controller=controller,
-                      x0=x0)
-    t, ring, power = result.t, result.ring_speed, result.generator_power
-    keep = t >= SKIP
-    out = {
-        "sea": case.sea_label, "seed": case.seed, "policy": case.policy_label, "omega0": omega0,
-        "retention": sync_retention(t, ring, omega0, after=SKIP),
-        "mean_power": float(np.mean(power[keep])),
-        "power_cov": coefficient_of_variation(power[keep]),
-        "mean_cc": float(np.mean(result.coupling_cc[keep])),
-        "seconds": time.perf_counter() - t0,
-    }
-    every = max(1, int(round(0.5 / 0.005)))
-    out["trace_t"] = t[::every].tolist()
-    out["trace_ring"] = ring[::every].tolist()
+    model, hydro, sim = assemble(run.case.plant)
+    period = sim.control_period
+    spectrum, excitation = _excitation(run.sea, hydro, run.duration)
+    omega0 = float(spectrum.peak_frequency)
+    x0 = _start(model, omega0)
+    if run.policy == "law":
+        result = simulate(model, excitation, run.duration, period, coupling_cc=model.device.coupling_cc,
+                          controller=_law(run, sim, period), x0=x0, step=sim.physics_step)
+    else:
+        values = (run.schedule if run.policy == "schedule" else (run.coupling_cc,))
+        gain = run.case.driver_gain if run.policy == "fixed" else 1.0  # a schedule is of applied values
+        t, states, ccs = _open_loop(model, excitation, x0, run.duration, [gain * v for v in values], period,
+                                    sim.physics_step)
+        m1, m3 = excitation.moments(t)
+        result = SimulationResult(model, t, states, ccs, m1, m3, sim.physics_step)
+    out = metrics(result, spectrum, omega0)
+    out.update(sea=run.sea.label, hs=run.sea.hs, tp=run.sea.tp, seed=run.sea.seed, steepness=run.sea.steepness,
+               case=run.case.name, policy=run.label, seconds=time.perf_counter() - t0)
+    if run.policy == "schedule":
+        out["schedule"] = list(run.schedule)
+    every = max(1, int(round(0.5 / period)))
+    out["trace_t"] = result.t[::every].tolist()
+    out["trace_ring"] = result.ring_speed[::every].tolist()
     out["trace_cc"] = result.coupling_cc[::every].tolist()
     return out
 
 
-def cases(duration: float, seeds=SEEDS, seas=JONSWAP_SEAS, sweep=FIXED_SWEEP, overrides=()) -> list[Case]:
-    out = []
-    sea_list = [("jonswap", hs, tp, g, s) for hs, tp, g in seas for s in seeds] + [("two_harmonic", 0, 0, 0, 0)]
-    for sea, hs, tp, g, s in sea_list:
-        out.append(Case(sea, hs, tp, g, s, "law", SEED_CC, duration, tuple(overrides)))
-        for cc in sweep:
-            out.append(Case(sea, hs, tp, g, s, "fixed", cc, duration))
+def _open_loop(model, excitation, x0, duration: float, values, period: float, step: float):
+    """States at the control instants under c_c ``values[k]`` over [k·SEGMENT, (k+1)·SEGMENT) (the last value
+    holds to the end), through the compiled kernel."""
+    from gyropto_ros.model.integrator import Stepper
+
+    n_sub = max(1, int(math.ceil(period / step - 1e-9)))
+    stepper = Stepper(model, period / n_sub)
+    n = int(round(duration / period))
+    per_segment = int(round(SEGMENT / period))
+    t = period * np.arange(n + 1)
+    states = np.empty((n + 1, model.n_states))
+    ccs = np.empty(n + 1)
+    states[0] = x = np.asarray(x0, dtype=float)
+    k = 0
+    while k < n:
+        m = min(per_segment - k % per_segment, n - k)
+        cc = float(values[min(k // per_segment, len(values) - 1)])
+        rec, x, _ = stepper.run(t[k], x, m * period, cc, excitation, record_every=n_sub)
+        states[k + 1:k + 1 + m] = rec
+        ccs[k:k + m] = cc
+        k += m
+    ccs[-1] = ccs[-2] if n else ccs[0]
+    return t, states, ccs
+
+
+def spin_energy(model, states) -> np.ndarray:
+    """Kinetic energy stored in the ring's and the flywheel's spin, ½ J2r ψ̇² + ½ Jp ϑ̇² [J], per state."""
+    v = model.joint_velocities(np.atleast_2d(states))
+    d = model.device
+    return 0.5 * d.inertia_ring_free * v[:, 2] ** 2 + 0.5 * d.inertia_flywheel_polar * v[:, 4] ** 2
+
+
+def metrics(result, spectrum, omega0: float) -> dict:
+    """The protocol's metrics of one run over t ≥ SKIP (module docstring)."""
+    from gyropto_ros.metrics import SYNC_TOLERANCE, SYNC_WINDOW, coefficient_of_variation, sync_retention, trailing_mean
+    from gyropto_ros.model.validity import float_motion
+
+    t, power = result.t, result.generator_power
+    keep = t >= SKIP
+    i0 = int(np.argmax(keep))
+    span = float(t[-1] - t[i0])
+    stored = spin_energy(result.model, result.states)
+    mean_power = float(np.mean(power[keep]))
+    net = mean_power + float(stored[-1] - stored[i0]) / span
+    mean = np.abs(trailing_mean(t, result.ring_speed, SYNC_WINDOW))[keep]
+    above = mean > (1 + SYNC_TOLERANCE) * omega0
+    device = result.model.device
+    motion = float_motion(result.positions[keep, 0], result.positions[keep, 1], spectrum.elevation(t[keep]),
+                          device.lever_length, 0.5 * device.float_diameter)
+    return {"omega0": omega0,
+            "retention": sync_retention(t, result.ring_speed, omega0, after=SKIP),
+            "locked": float(np.mean(mean >= (1 - SYNC_TOLERANCE) * omega0)),
+            "above_band": float(np.mean(above)),
+            "net_power": net, "mean_power": mean_power, "power_cov": coefficient_of_variation(power[keep]),
+            "mean_cc": float(np.mean(result.coupling_cc[keep])),
+            "valid": motion.valid, "problems": "; ".join(motion.problems())}
+
+
+# ---- hindsight -------------------------------------------------------------------------------------------
+def piecewise_bound(sea: Sea, case: Mismatch, duration: float, values=PIECEWISE_VALUES) -> dict:
+    """The hindsight piecewise-constant schedule: greedily, segment by segment (``SEGMENT`` s), the applied
+    c_c of ``values`` whose run from the state the schedule so far reached gives the most net energy over the
+    segment and the ``LOOKAHEAD`` s after it (holding the same value), with the sea known. Returns the
+    schedule's run (``run_policy`` of policy "schedule") and the search's cost."""
+    from gyropto_ros.model.integrator import Stepper
+
+    t0 = time.perf_counter()
+    model, hydro, sim = assemble(case.plant)
+    period = sim.control_period
+    spectrum, excitation = _excitation(sea, hydro, duration)
+    x = _start(model, float(spectrum.peak_frequency))
+    n_sub = max(1, int(math.ceil(period / sim.physics_step - 1e-9)))
+    stepper = Stepper(model, period / n_sub)
+    schedule = []
+    n_segments = int(math.ceil(duration / SEGMENT - 1e-9))
+    for k in range(n_segments):
+        start = k * SEGMENT
+        length = min(SEGMENT, duration - start)
+        horizon = length + min(LOOKAHEAD, duration - start - length) if k < n_segments - 1 else length
+        best = None
+        for cc in values:
+            rec, x_end, _ = stepper.run(start, x, horizon, cc, excitation, record_every=n_sub)
+            states = np.vstack([x[None, :], rec])
+            power = model.generator_power(states)
+            energy = float(np.sum(0.5 * (power[1:] + power[:-1])) * period)
+            energy += float(spin_energy(model, states[-1:])[0] - spin_energy(model, states[:1])[0])
+            if best is None or energy > best[0]:
+                best = (energy, cc)
+        schedule.append(best[1])
+        x = stepper.run(start, x, length, best[1], excitation, record_every=0)[1]
+    out = run_policy(Run(sea, case, "schedule", schedule=tuple(schedule), duration=duration))
+    out["seconds"] = time.perf_counter() - t0
     return out
 
 
-def summarise(results: list[dict]) -> dict:
-    policies = sorted({r["policy"] for r in results}, key=lambda p: (p != "law", float(p.split()[-1]) if p != "law"
-                                                                     else 0.0))
-    table = {}
-    for p in policies:
-        rs = [r for r in results if r["policy"] == p]
-        table[p] = {
-            "retention": float(np.mean([r["retention"] for r in rs])),
+# ---- the protocol ------------------------------------------------------------------------------------------
+def _job(item):
+    kind, arg = item
+    return piecewise_bound(*arg) if kind == "bound" else run_policy(arg)
+
+
+def jobs(seas, case: Mismatch, duration: float, bounds: bool, overrides=(), fixed=FIXED_SWEEP) -> list:
+    out = []
+    for sea in seas:
+        out.append(("run", Run(sea, case, "law", duration=duration, overrides=tuple(overrides))))
+        if case.noise == 1.0 and case.jitter == 0.0 and case.drop == 0.0 or case.name == "nominal":
+            out += [("run", Run(sea, case, "fixed", cc, duration=duration)) for cc in fixed]
+            if bounds and case.driver_gain == 1.0:
+                out.append(("bound", (sea, case, duration)))
+    return out
+
+
+def fill_shared(results: list[dict], cases) -> list[dict]:
+    """Copy the nominal fixed runs and bound into the measurement-mismatch cases, the plant's bound into the
+    driver cases (same applied c_c, same plant)."""
+    out = list(results)
+    for case in cases:
+        src = "nominal" if (case.noise != 1.0 or case.jitter or case.drop or case.driver_gain != 1.0) else None
+        if src is None or case.name == "nominal":
+            continue
+        seas = {r["sea"] for r in results if r["case"] == case.name}
+        have = {r["policy"] for r in results if r["case"] == case.name}
+        for r in results:
+            if r["case"] == src and r["sea"] in seas and r["policy"] != "law" and r["policy"] not in have:
+                out.append({**r, "case": case.name, "shared_from": src})
+    return out
+
+
+def dominates(a: dict, b: dict) -> bool:
+    """``a`` at least as good as ``b`` on both retention and net power."""
+    return a["retention"] >= b["retention"] and a["net_power"] >= b["net_power"]
+
+
+def summarise(results: list[dict], n_reference_seas: int = 25) -> dict:
+    """Per case: the aggregate table, the per-sea dominance count, the bounds and the targets."""
+    out = {}
+    for case in dict.fromkeys(r["case"] for r in results):
+        rs = [r for r in results if r["case"] == case]
+        seas = list(dict.fromkeys(r["sea"] for r in rs))
+        by_sea = {s: {r["policy"]: r for r in rs if r["sea"] == s} for s in seas}
+        fixed = sorted({r["policy"] for r in rs if r["policy"].startswith("fixed")}, key=lambda p: float(p.split()[1]))
+        table = {}
+        for p in ["law"] + fixed + ["piecewise bound"]:
+            prs = [by_sea[s][p] for s in seas if p in by_sea[s]]
+            if len(prs) == len(seas):
+                table[p] = _aggregate(prs)
+        best_const = []
+        for s in seas:
+            fx = [by_sea[s][p] for p in fixed]
+            if fx:
+                best_const.append(max(fx, key=lambda r: r["net_power"]))
+        if len(best_const) == len(seas):
+            table["best constant"] = _aggregate(best_const)
+        law = table.get("law")
+        dominated = [s for s in seas if any(dominates(by_sea[s][p], by_sea[s]["law"]) for p in fixed)]
+        valid = [s for s in seas if by_sea[s]["law"]["valid"] and by_sea[s]["law"]["steepness"] <= STEEPNESS_LIMIT]
+        t = targets(table, fixed, len(dominated), len(seas), n_reference_seas) if law else {}
+        if law and valid and len(valid) < len(seas):  # the same on the seas inside the model's assumptions
+            sub = {p: _aggregate([by_sea[s][p] for s in valid]) for p in table
+                   if p not in ("best constant",) and all(p in by_sea[s] for s in valid)}
+            t_valid = targets(sub, fixed, sum(s in dominated for s in valid), len(valid), n_reference_seas)
+        else:
+            sub, t_valid = {}, {}
+        out[case] = {"table": table, "seas": seas, "dominated_in": dominated, "targets": t,
+                     "valid_seas": valid, "valid_table": sub, "valid_targets": t_valid}
+    return out
+
+
+def _aggregate(rs: list[dict]) -> dict:
+    return {"retention": float(np.mean([r["retention"] for r in rs])),
+            "locked": float(np.mean([r["locked"] for r in rs])),
+            "net_power": float(np.mean([r["net_power"] for r in rs])),
             "mean_power": float(np.mean([r["mean_power"] for r in rs])),
             "power_cov": float(np.nanmean([r["power_cov"] for r in rs])),
-            "mean_cc": float(np.mean([r["mean_cc"] for r in rs])),
-            "runs": len(rs),
-            "runs_in_sync_90": int(sum(r["retention"] >= 0.9 for r in rs)),
-        }
+            "mean_cc": float(np.mean([r["mean_cc"] for r in rs])), "runs": len(rs)}
+
+
+def targets(table: dict, fixed: list[str], n_dominated: int, n_seas: int, n_reference: int = 25) -> dict:
+    """The four targets (module docstring) on an aggregate ``table``."""
     law = table["law"]
-    seed = table[f"fixed {SEED_CC:g}"]
-    dominated_by = [p for p, v in table.items() if p != "law" and v["retention"] >= law["retention"]
-                    and v["mean_power"] >= law["mean_power"]]
-    lost_seed = sorted({r["sea"] + f" seed {r['seed']}" for r in results
-                        if r["policy"] == f"fixed {SEED_CC:g}" and r["retention"] < 0.9})
-    verdict = {
-        "law_beats_fixed_0.052_on_retention": law["retention"] > seed["retention"],
-        "law_power_not_below_fixed_0.052": law["mean_power"] >= seed["mean_power"],
-        "no_fixed_cc_beats_law_on_both": not dominated_by,
-        "dominated_by": dominated_by,
-        "seas_where_fixed_0.052_loses_sync": lost_seed,
-    }
-    verdict["pass"] = (verdict["law_beats_fixed_0.052_on_retention"] and verdict["law_power_not_below_fixed_0.052"]
-                       and verdict["no_fixed_cc_beats_law_on_both"] and bool(lost_seed))
-    return {"table": table, "verdict": verdict}
+    fx = {p: table[p] for p in fixed if p in table}
+    dominated_by = [p for p, v in fx.items() if dominates(v, law)]
+    best = max(fx, key=lambda p: (fx[p]["retention"], fx[p]["net_power"])) if fx else None
+    allowed = math.floor(3 * n_seas / n_reference + 1e-9)
+    out = {"not_dominated_on_aggregate": not dominated_by, "dominated_by": dominated_by,
+           "best_fixed": best,
+           "retention_margin": law["retention"] - fx[best]["retention"] if best else float("nan"),
+           "power_margin": law["net_power"] - fx[best]["net_power"] if best else float("nan"),
+           "dominated_seas": n_dominated, "dominated_allowed": allowed,
+           "beats_best_fixed_by_0.05": bool(best) and law["retention"] >= fx[best]["retention"] + 0.05
+           and law["net_power"] >= fx[best]["net_power"],
+           "dominated_in_few_seas": n_dominated <= allowed}
+    bound = table.get("piecewise bound")
+    if bound:
+        out["power_fraction_of_bound"] = law["net_power"] / bound["net_power"] if bound["net_power"] > 0 else math.inf
+        out["retention_vs_bound"] = law["retention"] - bound["retention"]
+        out["within_90_percent_of_bound"] = (out["power_fraction_of_bound"] >= 0.9
+                                             and law["retention"] >= bound["retention"])
+    keys = ["not_dominated_on_aggregate", "beats_best_fixed_by_0.05", "dominated_in_few_seas"]
+    keys += ["within_90_percent_of_bound"] if bound else []
+    out["met"] = all(out[k] for k in keys)
+    return out
 
 
-def markdown(summary: dict, results: list[dict], duration: float, seconds: float) -> str:
-    lines = [f"Seas: {len({(r['sea'], r['seed']) for r in results})} ({duration:g} s each); "
-             f"wall time {seconds:.0f} s.", "",
-             "| policy | sync retention | mean power [W] | power CoV | mean c_c [N m s] | runs ≥ 90 % in sync |",
-             "|---|---|---|---|---|---|"]
-    for p, v in summary["table"].items():
-        lines.append(f"| {p} | {v['retention']:.3f} | {v['mean_power']:.3f} | {v['power_cov']:.3f} | "
-                     f"{v['mean_cc']:.4f} | {v['runs_in_sync_90']}/{v['runs']} |")
-    v = summary["verdict"]
-    lines += ["", f"Verdict: {'PASS' if v['pass'] else 'FAIL'} — law beats fixed 0.052 on retention: "
-              f"{v['law_beats_fixed_0.052_on_retention']}; power not below: {v['law_power_not_below_fixed_0.052']}; "
-              f"no fixed c_c better on both: {v['no_fixed_cc_beats_law_on_both']}"
-              + (f" (dominated by {', '.join(v['dominated_by'])})" if v["dominated_by"] else "") + ".",
-              f"Fixed 0.052 keeps < 90 % sync in {len(v['seas_where_fixed_0.052_loses_sync'])} of the seas.", "",
-              "Per sea (retention / mean power W):", "",
-              "| sea | seed | law | fixed 0.052 | best fixed (retention) |", "|---|---|---|---|---|"]
-    by_sea = {}
-    for r in results:
-        by_sea.setdefault((r["sea"], r["seed"]), {})[r["policy"]] = r
-    for (sea, seed), rs in by_sea.items():
-        fixed = {p: r for p, r in rs.items() if p != "law"}
-        best = max(fixed.items(), key=lambda kv: (kv[1]["retention"], kv[1]["mean_power"]))
-        lines.append(f"| {sea} | {seed} | {rs['law']['retention']:.2f} / {rs['law']['mean_power']:.2f} | "
-                     f"{rs['fixed 0.052']['retention']:.2f} / {rs['fixed 0.052']['mean_power']:.2f} | "
-                     f"{best[0]}: {best[1]['retention']:.2f} / {best[1]['mean_power']:.2f} |")
+def markdown(summary: dict, meta: dict) -> str:
+    lines = [f"Command: `{meta['command']}`; {meta['duration']:g} s per run; wall time {meta['seconds']:.0f} s.", ""]
+    for case, s in summary.items():
+        lines += [f"### {case} ({len(s['seas'])} seas)", "",
+                  "| policy | retention | locked (in or above band) | net power [W] | mean power [W] | power CoV "
+                  "| mean c_c |", "|---|---|---|---|---|---|---|"]
+        for p, v in s["table"].items():
+            lines.append(f"| {p} | {v['retention']:.3f} | {v['locked']:.3f} | {v['net_power']:.3f} | "
+                         f"{v['mean_power']:.3f} | {v['power_cov']:.3f} | {v['mean_cc']:.4f} |")
+        lines += [""] + _target_lines(s["targets"], len(s["seas"]))
+        if s["valid_targets"]:
+            t = s["valid_targets"]
+            lines += [f"On the {len(s['valid_seas'])} seas inside the model's assumptions and not steeper than "
+                      f"Hs/Lp = 1/15: law {s['valid_table']['law']['retention']:.3f} / "
+                      f"{s['valid_table']['law']['net_power']:.3f} W; targets "
+                      f"{'MET' if t['met'] else 'MISSED'} ({_short(t)})."]
+        if s["dominated_in"]:
+            lines.append(f"Dominated in: {', '.join(s['dominated_in'])}.")
+        lines.append("")
     return "\n".join(lines) + "\n"
 
 
-def plot(summary: dict, results: list[dict], path: Path) -> None:
+def _short(t: dict) -> str:
+    parts = [f"best fixed {t['best_fixed']}: Δretention {t['retention_margin']:+.3f}, "
+             f"Δpower {t['power_margin']:+.3f} W",
+             f"dominated in {t['dominated_seas']} (≤ {t['dominated_allowed']})"]
+    if "power_fraction_of_bound" in t:
+        parts.append(f"{100 * t['power_fraction_of_bound']:.0f} % of the bound's power, Δretention "
+                     f"{t['retention_vs_bound']:+.3f}")
+    return "; ".join(parts)
+
+
+def _target_lines(t: dict, n: int) -> list[str]:
+    yes = {True: "met", False: "MISSED"}
+    out = [f"- not dominated on the aggregate: {yes[t['not_dominated_on_aggregate']]}"
+           + (f" (dominated by {', '.join(t['dominated_by'])})" if t["dominated_by"] else ""),
+           f"- retention ≥ best fixed ({t['best_fixed']}) + 0.05 at no less power: "
+           f"{yes[t['beats_best_fixed_by_0.05']]} (Δretention {t['retention_margin']:+.3f}, "
+           f"Δnet power {t['power_margin']:+.3f} W)",
+           f"- dominated in ≤ {t['dominated_allowed']} of {n} seas: {yes[t['dominated_in_few_seas']]} "
+           f"({t['dominated_seas']})"]
+    if "power_fraction_of_bound" in t:
+        out.append(f"- net power ≥ 90 % of the piecewise bound's at equal or better retention: "
+                   f"{yes[t['within_90_percent_of_bound']]} ({100 * t['power_fraction_of_bound']:.1f} %, "
+                   f"Δretention {t['retention_vs_bound']:+.3f})")
+    out.append(f"- **targets {'MET' if t['met'] else 'MISSED'}**")
+    return out
+
+
+def plot(summary: dict, out: Path) -> list[Path]:
+    """One retention–power Pareto plot per case: the law, every fixed c_c, the bounds."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
-    for p, v in summary["table"].items():
-        law = p == "law"
-        ax1.plot(v["retention"], v["mean_power"], "*" if law else "o", ms=14 if law else 7,
-                 color="C3" if law else "C0")
-        ax1.annotate(p, (v["retention"], v["mean_power"]), textcoords="offset points", xytext=(5, 4), fontsize=8)
-    ax1.set_xlabel("sync retention (mean over seas)")
-    ax1.set_ylabel("mean generator power [W]")
-    ax1.set_title("semi-active law vs fixed c_c")
-    ax1.grid(alpha=0.3)
-    # the sea where the law gains most over fixed 0.052: the sync signal (10 s trailing mean of |ψ̇|)
-    from gyropto_ros.metrics import SYNC_TOLERANCE, SYNC_WINDOW, trailing_mean
-
-    pairs = {}
-    for r in results:
-        pairs.setdefault((r["sea"], r["seed"]), {})[r["policy"]] = r
-    key = max(pairs, key=lambda k: pairs[k]["law"]["retention"] - pairs[k]["fixed 0.052"]["retention"])
-    fixed = {p: r for p, r in pairs[key].items() if p != "law"}
-    best = max(fixed, key=lambda p: (fixed[p]["retention"], fixed[p]["mean_power"]))
-    for p, color in (("law", "C3"), ("fixed 0.052", "C0"), (best, "C1")):
-        r = pairs[key][p]
-        t = np.asarray(r["trace_t"])
-        ax2.plot(t, np.abs(trailing_mean(t, np.asarray(r["trace_ring"]), SYNC_WINDOW)), color=color,
-                 label=f"{p}: retention {r['retention']:.2f}, {r['mean_power']:.2f} W")
-    w0 = pairs[key]["law"]["omega0"]
-    ax2.axhspan(w0 * (1 - SYNC_TOLERANCE), w0 * (1 + SYNC_TOLERANCE), color="0.85", zorder=0, label="in sync")
-    ax3 = ax2.twinx()
-    ax3.plot(pairs[key]["law"]["trace_t"], pairs[key]["law"]["trace_cc"], color="C2", lw=0.6, alpha=0.7)
-    ax3.set_ylabel("law c_c [N m s] (green)")
-    ax2.set_xlabel("t [s]")
-    ax2.set_ylabel(f"{SYNC_WINDOW:g} s mean of |ψ̇| [rad/s]")
-    ax2.set_title(f"{key[0]}, seed {key[1]}", fontsize=9)
-    ax2.legend(loc="lower left", fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    paths = []
+    for case, s in summary.items():
+        fig, ax = plt.subplots(figsize=(6.2, 4.4))
+        fx = [(p, v) for p, v in s["table"].items() if p.startswith("fixed")]
+        ax.plot([v["retention"] for _, v in fx], [v["net_power"] for _, v in fx], "o-", color="C0", ms=5,
+                lw=0.8, label="fixed c_c")
+        for p, v in fx:
+            ax.annotate(p.split()[1], (v["retention"], v["net_power"]), textcoords="offset points",
+                        xytext=(4, 3), fontsize=7)
+        for p, m, c in (("best constant", "s", "C1"), ("piecewise bound", "D", "C2"), ("law", "*", "C3")):
+            if p in s["table"]:
+                v = s["table"][p]
+                ax.plot(v["retention"], v["net_power"], m, color=c, ms=14 if p == "law" else 8, label=p)
+        ax.set_xlabel("sync retention (mean over seas)")
+        ax.set_ylabel("net power [W] (mean over seas)")
+        ax.set_title(f"{case}: {len(s['seas'])} seas", fontsize=10)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="lower left")
+        fig.tight_layout()
+        path = out / f"pareto_{_slug(case)}.png"
+        fig.savefig(path, dpi=100)
+        plt.close(fig)
+        paths.append(path)
+    return paths
 
 
-def evaluate(duration: float, workers: int, out: Path, seeds=SEEDS, overrides=(), progress=print) -> dict:
+def _slug(name: str) -> str:
+    return "".join(ch if ch.isalnum() else "_" for ch in name).strip("_").replace("__", "_")
+
+
+def evaluate(duration: float, workers: int, out: Path, seas: str = "held-out", cases=CASES,
+             mismatch_all: bool = False, bounds: str = "plants", overrides=(), command: str = "",
+             progress=print) -> dict:
+    problems = check_disjoint(tuning_seas() + [Sea(*s) for s in EARLIER_TUNING], held_out_seas())
+    if problems:
+        raise RuntimeError(f"tuning and held-out seas overlap: {'; '.join(problems)}")
     t0 = time.perf_counter()
-    todo = cases(duration, seeds=seeds, overrides=overrides)
-    # the law runs are the slow ones: start them first
-    todo.sort(key=lambda c: c.policy != "law")
+    main = held_out_seas() if seas == "held-out" else tuning_seas()
+    todo = []
+    for case in cases:
+        case_seas = main if case.name == "nominal" or mismatch_all or seas != "held-out" else mismatch_seas()
+        want_bound = bounds == "all" or (bounds == "plants" and (case.name == "nominal" or case.plant))
+        todo += jobs(case_seas, case, duration, want_bound, overrides)
+    todo.sort(key=lambda j: {"bound": 0, "run": 1}[j[0]] + (0 if j[0] == "run" and j[1].policy == "law" else 0.5))
     results = []
     with ProcessPoolExecutor(max_workers=workers) as pool:
-        for i, r in enumerate(pool.map(run_case, todo, chunksize=1)):
+        for i, r in enumerate(pool.map(_job, todo, chunksize=1)):
             results.append(r)
-            if progress and (i + 1) % 20 == 0:
-                progress(f"[evaluate] {i + 1}/{len(todo)} cases, {time.perf_counter() - t0:.0f} s")
+            if progress and (i + 1) % 25 == 0:
+                progress(f"[evaluate] {i + 1}/{len(todo)} runs, {time.perf_counter() - t0:.0f} s")
+    results = fill_shared(results, cases)
     summary = summarise(results)
-    seconds = time.perf_counter() - t0
+    meta = {"command": command or "gyropto evaluate", "duration": duration, "seconds": time.perf_counter() - t0,
+            "seas": seas, "overrides": list(overrides)}
     out.mkdir(parents=True, exist_ok=True)
     (out / "evaluation.json").write_text(json.dumps(
-        {"summary": summary, "duration": duration, "seconds": seconds,
-         "cases": [{k: v for k, v in r.items() if not k.startswith("trace")} for r in results]}, indent=1))
-    (out / "evaluation.md").write_text(markdown(summary, results, duration, seconds))
+        {"meta": meta, "summary": summary,
+         "runs": [{k: v for k, v in r.items() if not k.startswith("trace")} for r in results]}, indent=1))
+    (out / "evaluation.md").write_text(markdown(summary, meta))
     (out / "evaluation_traces.json").write_text(json.dumps(results))
-    plot(summary, results, out / "evaluation.png")
-    return {"summary": summary, "seconds": seconds, "results": results}
-
-
-def replot(out: Path) -> None:
-    """Redraw ``evaluation.png`` from a finished run's ``evaluation_traces.json``."""
-    results = json.loads((out / "evaluation_traces.json").read_text())
-    plot(summarise(results), results, out / "evaluation.png")
+    plot(summary, out)
+    return {"summary": summary, "results": results, "meta": meta}
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("log/evaluate"), help="output folder (default log/evaluate)")
-    p.add_argument("--duration", type=float, default=240.0, help="seconds per run (default 240)")
-    p.add_argument("--seeds", type=int, default=len(SEEDS), help=f"JONSWAP seeds per sea (default {len(SEEDS)}: "
-                   f"{', '.join(map(str, SEEDS))})")
+    p.add_argument("--duration", type=float, default=120.0, help="seconds per run (default 120)")
+    p.add_argument("--seas", choices=("held-out", "tuning"), default="held-out",
+                   help="the held-out grid (default) or the tuning seas")
+    p.add_argument("--cases", default="all", help="comma-separated case names, 'all' (default) or 'nominal'")
+    p.add_argument("--mismatch-seas", choices=("subgrid", "all"), default="subgrid",
+                   help="mismatch cases on the 3 × 3 sub-grid (default) or all 25 held-out seas")
+    p.add_argument("--bounds", choices=("plants", "nominal", "all", "none"), default="plants",
+                   help="piecewise bound for the nominal and the c_g/Jp plants (default), nominal only, all, none")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a controller gain (tuning runs only: --seas tuning)")
     p.add_argument("--workers", type=int, default=min(2, os.cpu_count() or 1), help="processes (default 2)")
 
 
 def run(args) -> int:
-    if not (args.duration > 2 * SKIP and args.seeds >= 1 and args.workers >= 1):
-        print(f"gyropto evaluate: --duration must be > {2 * SKIP:g} s, --seeds and --workers >= 1")
+    if not (args.duration > 2 * SEGMENT and args.workers >= 1):
+        print(f"gyropto evaluate: --duration must be > {2 * SEGMENT:g} s and --workers >= 1")
         return 2
-    res = evaluate(args.duration, args.workers, args.out, seeds=tuple(SEEDS[0] + k for k in range(args.seeds)))
+    names = {c.name: c for c in CASES}
+    if args.cases == "all":
+        cases = CASES
+    else:
+        wanted = [n.strip() for n in args.cases.split(",")]
+        bad = [n for n in wanted if n not in names]
+        if bad:
+            print(f"gyropto evaluate: unknown case(s) {bad}; known: {', '.join(names)}")
+            return 2
+        cases = tuple(names[n] for n in wanted)
+    overrides = []
+    for item in args.set:
+        key, _, value = item.partition("=")
+        overrides.append((key.strip(), float(value)))
+    if overrides and args.seas != "tuning":
+        print("gyropto evaluate: --set (gain overrides) only on the tuning seas: never tune on held-out seas")
+        return 2
+    command = "gyropto evaluate " + " ".join(
+        [f"--duration {args.duration:g}", f"--seas {args.seas}", f"--cases '{args.cases}'",
+         f"--mismatch-seas {args.mismatch_seas}", f"--bounds {args.bounds}"] + [f"--set {s}" for s in args.set])
+    res = evaluate(args.duration, args.workers, args.out, seas=args.seas, cases=cases,
+                   mismatch_all=args.mismatch_seas == "all", bounds=args.bounds, overrides=overrides,
+                   command=command)
     print((args.out / "evaluation.md").read_text())
-    v = res["summary"]["verdict"]
-    print(f"[evaluate] {'PASS' if v['pass'] else 'FAIL'}; outputs in {args.out}")
-    return 0 if v["pass"] else 1
+    met = all(s["targets"].get("met") for s in res["summary"].values())
+    print(f"[evaluate] targets {'MET' if met else 'MISSED'} in "
+          f"{sum(bool(s['targets'].get('met')) for s in res['summary'].values())} of {len(res['summary'])} "
+          f"cases; outputs in {args.out}")
+    return 0 if met else 1
