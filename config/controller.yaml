@@ -29,6 +29,9 @@
     law_deadband: 0.002              # [N m s] play (hysteresis) half-width
     law_min_speed: 10.0              # [rad/s] below this flywheel speed: safe c_c
     law_slip_std_max: 1.0            # [rad/s] the law acts only on estimates this good
+    law_margin_reference: 20.0       # [s] lock margin Jp·Φ/ĉ_g at which the margin factor is 1
+    law_margin_exponent: 0.0         # nominal also scales as (lock margin / reference) ** exponent
+    law_tilt_time: 10.0              # [s] time constant of the float-tilt statistics
     # --- watchdog and time [s] ---
     watchdog_timeout: 0.1            # stale after this long without a measurement
     time_jump_forward: 1.0           # a forward gap beyond this re-initialises the estimator

@@ -45,6 +45,9 @@ class ControllerConfig:
     law_deadband: float  # [N m s] hysteresis: the target moves only by more than this
     law_min_speed: float  # [rad/s] below this flywheel speed the law holds the safe c_c
     law_slip_std_max: float  # [rad/s] the law acts only on estimates better than this
+    law_margin_reference: float  # [s] lock margin Jp·Φ/ĉ_g at which the margin factor is 1
+    law_margin_exponent: float  # nominal also scales as (margin / law_margin_reference) ** exponent
+    law_tilt_time: float  # [s] time constant of the float-tilt statistics
     # watchdog and time handling [s]
     watchdog_timeout: float
     time_jump_forward: float

@@ -34,6 +34,10 @@ class LawState:
     reference: float = float("nan")
     held: float = float("nan")
     stamp: float | None = None
+    tilt_stamp: float | None = None
+    tilt_mean: tuple = (0.0, 0.0)  # [rad] slow means of float pitch and yaw
+    tilt_square: float = float("nan")  # [rad²] slow mean of the squared deviations (pitch + yaw)
+    tilt_weight: float = 0.0  # [s] of float data behind tilt_square
     terms: dict = field(default_factory=dict)
 
 
@@ -45,9 +49,57 @@ class CouplingLaw:
         self.state = LawState()
 
     def reset(self) -> None:
-        """Forget the speed filters (after an estimator re-initialisation); the held target is kept."""
-        held = self.state.held
-        self.state = LawState(held=held)
+        """Forget the speed filters (after an estimator re-initialisation); the held target and the float's
+        motion statistics are kept."""
+        s = self.state
+        self.state = LawState(held=s.held, tilt_stamp=s.tilt_stamp, tilt_mean=s.tilt_mean, tilt_square=s.tilt_square,
+                              tilt_weight=s.tilt_weight)
+
+    def observe_float(self, stamp: float, pitch: float, yaw: float) -> None:
+        """Feed the float's measured pitch and yaw angles [rad] (joint_states): their slow mean square about
+        their slow means (time constant ``law_tilt_time``) is the sea-strength signal. Non-finite angles are
+        ignored (a rig without float encoders: the tilt factor stays 1)."""
+        c, s = self.config, self.state
+        try:
+            pitch, yaw = float(pitch), float(yaw)
+        except (TypeError, ValueError):
+            return
+        if not (math.isfinite(pitch) and math.isfinite(yaw)):
+            return
+        if s.tilt_stamp is None or not math.isfinite(s.tilt_square):
+            s.tilt_mean, s.tilt_square, s.tilt_stamp, s.tilt_weight = (pitch, yaw), 0.0, stamp, 0.0
+            return
+        dt = stamp - s.tilt_stamp
+        if not dt > 0:
+            return
+        a = min(dt / c.law_tilt_time, 1.0)
+        m1, m3 = s.tilt_mean
+        m1 += a * (pitch - m1)
+        m3 += a * (yaw - m3)
+        s.tilt_mean = (m1, m3)
+        s.tilt_square += a * ((pitch - m1) ** 2 + (yaw - m3) ** 2 - s.tilt_square)
+        s.tilt_weight = min(s.tilt_weight + dt, c.law_tilt_time)
+        s.tilt_stamp = stamp
+
+    def margin(self) -> float:
+        """The lock margin ``Jp · Φ / c_g`` [s]: Φ the RMS float tilt [rad] measured in joint_states, Jp and c_g
+        the controller's own rig numbers. The ring locks while ``N c_g ≤ Jp ω0 Φc`` (the averaged ring
+        equation): the margin grows with the sea's drive and the flywheel and shrinks with the load. NaN
+        before one ``law_tilt_time`` of float data."""
+        c, s = self.config, self.state
+        if not math.isfinite(s.tilt_square) or s.tilt_weight < c.law_tilt_time:
+            return float("nan")
+        return c.inertia_flywheel_polar * math.sqrt(max(s.tilt_square, 0.0)) / c.generator_cg
+
+    def margin_factor(self) -> float:
+        """(margin / ``law_margin_reference``) ** ``law_margin_exponent``, capped to
+        [1 / law_speed_scale_max, law_speed_scale_max]; 1 while the margin is unknown."""
+        c = self.config
+        m = self.margin()
+        if c.law_margin_exponent == 0.0 or not math.isfinite(m):
+            return 1.0
+        f = (m / c.law_margin_reference) ** c.law_margin_exponent if m > 0 else 0.0
+        return min(max(f, 1.0 / c.law_speed_scale_max), c.law_speed_scale_max)
 
     def target(self, stamp: float, estimate: Estimate) -> float:
         """The held c_c target [N m s] for this estimate at ``stamp`` [s]."""
@@ -74,10 +126,12 @@ class CouplingLaw:
         steady = c.generator_cg / (cc_now + c.generator_cg) if cc_now + c.generator_cg > 0 else 0.0
         excess = abs(estimate.slip) / abs(estimate.flywheel_speed) - steady
         scale = min((s.reference / c.law_reference_speed) ** c.law_speed_exponent, c.law_speed_scale_max)
+        margin = self.margin_factor()
+        scale *= margin
         raw = c.coupling_cc_nominal * scale * (1.0 + c.law_deficit_gain * deficit + c.law_deviation_gain * abs(deficit)
                                        + c.law_slip_gain * excess)
         s.terms = {"trusted": True, "deficit": deficit, "slip_excess": excess, "speed_scale": scale,
-                   "raw_target": raw}
+                   "margin_factor": margin, "raw_target": raw}
         return self._play(raw)
 
     def _play(self, raw: float) -> float:

@@ -301,6 +301,7 @@ def metrics(result, spectrum, omega0: float) -> dict:
             "above_band": float(np.mean(above)),
             "net_power": net, "mean_power": mean_power, "power_cov": coefficient_of_variation(power[keep]),
             "mean_cc": float(np.mean(result.coupling_cc[keep])),
+            "tilt_rms": float(np.sqrt(np.var(result.positions[keep, 0]) + np.var(result.positions[keep, 1]))),
             "valid": motion.valid, "problems": "; ".join(motion.problems())}
 
 
