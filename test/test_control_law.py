@@ -112,3 +112,49 @@ def test_speed_scale_is_capped_so_a_fast_lock_cannot_run_the_coupling_away():
     speed = 1.4 * cfg.law_reference_speed  # 1.4³ = 2.74 > 1.5
     capped, _ = settle(CouplingLaw(cfg), spin=-speed, fly=-speed + 1.0)
     assert capped == pytest.approx(cfg.coupling_cc_nominal * 1.5, rel=1e-9)
+
+
+def test_a_target_below_the_range_holds_the_command_at_the_floor_not_a_deadband_above():
+    """The play acts on the unclamped target: a target below coupling_cc_min settles at the minimum."""
+    cfg = BASE.replace(law_deficit_gain=0.0, coupling_cc_nominal=CONFIG.coupling_cc_min, law_speed_exponent=1.0)
+    law = CouplingLaw(cfg)
+    low, _ = settle(law, spin=-35.0, fly=-34.5)  # speed scale 35 / 70.8: the raw target is half the floor
+    assert law.state.terms["raw_target"] < 0.6 * cfg.coupling_cc_min
+    assert low == pytest.approx(cfg.coupling_cc_min, abs=1e-12)
+
+
+def feed_float(law, amplitude, seconds, t0=0.0, dt=0.005):
+    t = t0
+    for _ in range(int(seconds / dt)):
+        law.observe_float(t, amplitude * math.sin(3.0 * t), 0.5 * amplitude * math.cos(3.0 * t))
+        t += dt
+    return t
+
+
+@pytest.mark.parametrize("exponent", [1.0, 2.0])
+def test_the_margin_factor_scales_the_target_with_the_float_tilt_and_the_controllers_rig_numbers(exponent):
+    """Margin = Jp·RMS tilt / c_g; the target scales as (margin / reference) ** exponent: a sea twice as strong
+    (float tilt × 2) gives 2**exponent times the target; a controller told a larger c_g, less."""
+    cfg = BASE.replace(law_deficit_gain=0.0, coupling_cc_nominal=0.02, law_deadband=0.0,
+                       law_margin_exponent=exponent, law_margin_reference=10.0)
+    out = {}
+    for amplitude in (0.1, 0.2):
+        law = CouplingLaw(cfg)
+        t = feed_float(law, amplitude, 5 * cfg.law_tilt_time)
+        rms = amplitude * math.sqrt(0.5 + 0.125)
+        assert law.margin() == pytest.approx(cfg.inertia_flywheel_polar * rms / cfg.generator_cg, rel=0.02)
+        out[amplitude] = settle(law, seconds=1.0, t0=t)[0]
+        assert out[amplitude] == pytest.approx(cfg.coupling_cc_nominal * (law.margin() / 10.0) ** exponent, rel=1e-6)
+    assert out[0.2] / out[0.1] == pytest.approx(2.0 ** exponent, rel=0.03)
+    law = CouplingLaw(cfg.replace(generator_cg=2 * cfg.generator_cg))
+    t = feed_float(law, 0.2, 5 * cfg.law_tilt_time)
+    assert settle(law, seconds=1.0, t0=t)[0] == pytest.approx(out[0.2] / 2.0 ** exponent, rel=0.03)
+
+
+def test_without_float_angles_the_margin_factor_is_one():
+    cfg = BASE.replace(law_deficit_gain=0.0, law_deadband=0.0, law_margin_exponent=2.0)
+    law = CouplingLaw(cfg)
+    for k in range(4000):
+        law.observe_float(k * 0.005, float("nan"), None)
+    assert math.isnan(law.margin()) and law.margin_factor() == 1.0
+    assert settle(law)[0] == pytest.approx(cfg.coupling_cc_nominal)

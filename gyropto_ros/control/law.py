@@ -92,14 +92,13 @@ class CouplingLaw:
         return c.inertia_flywheel_polar * math.sqrt(max(s.tilt_square, 0.0)) / c.generator_cg
 
     def margin_factor(self) -> float:
-        """(margin / ``law_margin_reference``) ** ``law_margin_exponent``, capped to
-        [1 / law_speed_scale_max, law_speed_scale_max]; 1 while the margin is unknown."""
+        """(margin / ``law_margin_reference``) ** ``law_margin_exponent`` (the target's clamp to the coupling's
+        range bounds it); 1 while the margin is unknown."""
         c = self.config
         m = self.margin()
         if c.law_margin_exponent == 0.0 or not math.isfinite(m):
             return 1.0
-        f = (m / c.law_margin_reference) ** c.law_margin_exponent if m > 0 else 0.0
-        return min(max(f, 1.0 / c.law_speed_scale_max), c.law_speed_scale_max)
+        return (m / c.law_margin_reference) ** c.law_margin_exponent if m > 0 else 0.0
 
     def target(self, stamp: float, estimate: Estimate) -> float:
         """The held c_c target [N m s] for this estimate at ``stamp`` [s]."""
@@ -135,8 +134,9 @@ class CouplingLaw:
         return self._play(raw)
 
     def _play(self, raw: float) -> float:
+        """The play on the unclamped target, then the range: a target below the range holds the command at
+        its floor (a play on the clamped value would hold it a deadband above)."""
         c, s = self.config, self.state
-        raw = min(max(raw, c.coupling_cc_min), c.coupling_cc_max)
         s.held = min(max(s.held, raw - c.law_deadband), raw + c.law_deadband)
         s.held = min(max(s.held, c.coupling_cc_min), c.coupling_cc_max)
         return s.held

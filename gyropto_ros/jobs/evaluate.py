@@ -548,7 +548,8 @@ def evaluate(duration: float, workers: int, out: Path, seas: str = "held-out", c
     todo = []
     for case in cases:
         case_seas = main if case.name == "nominal" or mismatch_all or seas != "held-out" else mismatch_seas()
-        want_bound = bounds == "all" or (bounds == "plants" and (case.name == "nominal" or case.plant))
+        want_bound = (bounds == "all" or (bounds == "plants" and (case.name == "nominal" or bool(case.plant)))
+                      or (bounds == "nominal" and case.name == "nominal"))
         todo += jobs(case_seas, case, duration, want_bound, overrides)
     todo.sort(key=lambda j: {"bound": 0, "run": 1}[j[0]] + (0 if j[0] == "run" and j[1].policy == "law" else 0.5))
     results = []
