@@ -410,7 +410,13 @@ def summarise(results: list[dict], n_reference_seas: int = 25) -> dict:
             t_valid = targets(sub, fixed, sum(s in dominated for s in valid), len(valid), n_reference_seas)
         else:
             sub, t_valid = {}, {}
-        out[case] = {"table": table, "seas": seas, "dominated_in": dominated, "targets": t,
+        # the lock view: a lock above the band counts as success (retention replaced by ``locked``)
+        lock_table = {p: {**v, "retention": v["locked"]} for p, v in table.items()}
+        lock_dominated = sum(any(by_sea[s][p]["locked"] >= by_sea[s]["law"]["locked"]
+                                 and by_sea[s][p]["net_power"] >= by_sea[s]["law"]["net_power"] for p in fixed)
+                             for s in seas)
+        t_lock = targets(lock_table, fixed, lock_dominated, len(seas), n_reference_seas) if law else {}
+        out[case] = {"table": table, "seas": seas, "dominated_in": dominated, "targets": t, "lock_targets": t_lock,
                      "valid_seas": valid, "valid_table": sub, "valid_targets": t_valid}
     return out
 
@@ -461,6 +467,9 @@ def markdown(summary: dict, meta: dict) -> str:
             lines.append(f"| {p} | {v['retention']:.3f} | {v['locked']:.3f} | {v['net_power']:.3f} | "
                          f"{v['mean_power']:.3f} | {v['power_cov']:.3f} | {v['mean_cc']:.4f} |")
         lines += [""] + _target_lines(s["targets"], len(s["seas"]))
+        if s.get("lock_targets"):
+            lines.append(f"Lock view (a lock above the band counts as success): targets "
+                         f"{'MET' if s['lock_targets']['met'] else 'MISSED'} ({_short(s['lock_targets'])}).")
         if s["valid_targets"]:
             t = s["valid_targets"]
             lines += [f"On the {len(s['valid_seas'])} seas inside the model's assumptions and not steeper than "
