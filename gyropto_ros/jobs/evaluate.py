@@ -543,7 +543,9 @@ def plot(summary: dict, out: Path) -> list[Path]:
 
 
 def _slug(name: str) -> str:
-    return "".join(ch if ch.isalnum() else "_" for ch in name).strip("_").replace("__", "_")
+    """A file-name part for a case name ("c_g +20 %" → "c_g_plus20")."""
+    name = name.replace("+", " plus").replace("-", " minus").replace("%", "")
+    return "_".join("".join(ch if ch.isalnum() or ch == "_" else " " for ch in name).split())
 
 
 def evaluate(duration: float, workers: int, out: Path, seas: str = "held-out", cases=CASES,
