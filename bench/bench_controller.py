@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Compute time of the pure controller per measurement (``Controller.on_measurement``), one core.
 
-The stream is the 4-DOF model in a JONSWAP sea (Hs 0.5 m, Tp 1.8 s, γ 3.3, seed 11: one of the evaluation's
-seas, where the law moves c_c) run at fixed c_c = 0.01 (it keeps sync there), 200 Hz for ``--duration`` s,
+The stream is the 4-DOF model in a JONSWAP sea (Hs 0.5 m, Tp 1.8 s, γ 3.3, seed 11: a sea
+where the law moves c_c) run at fixed c_c = 0.01 (it keeps sync there), 200 Hz for ``--duration`` s,
 its encoder angles through the simulator's sensor model (4096 counts/rev + 1e-4 rad noise); the controller's
 command is fed back as the next sample's ``cc_applied``, so the law's moves make the estimator's
 discretisation cache miss as they do live. Each call is timed with ``perf_counter_ns``; reported: p50,

@@ -58,13 +58,13 @@ class CouplingLaw:
     def observe_float(self, stamp: float, pitch: float, yaw: float) -> None:
         """Feed the float's measured pitch and yaw angles [rad] (joint_states): their slow mean square about
         their slow means (time constant ``law_tilt_time``) is the sea-strength signal. Non-finite angles are
-        ignored (a rig without float encoders: the tilt factor stays 1)."""
+        ignored, as are angles beyond ±π (a rig without float encoders: the factor stays 1)."""
         c, s = self.config, self.state
         try:
             pitch, yaw = float(pitch), float(yaw)
         except (TypeError, ValueError):
             return
-        if not (math.isfinite(pitch) and math.isfinite(yaw)):
+        if not (abs(pitch) <= math.pi and abs(yaw) <= math.pi):  # NaN, Inf or no float's tilt
             return
         if s.tilt_stamp is None or not math.isfinite(s.tilt_square):
             s.tilt_mean, s.tilt_square, s.tilt_stamp, s.tilt_weight = (pitch, yaw), 0.0, stamp, 0.0
