@@ -29,6 +29,9 @@
     law_deadband: 0.002              # [N m s] play (hysteresis) half-width
     law_min_speed: 10.0              # [rad/s] below this flywheel speed: safe c_c
     law_slip_std_max: 1.0            # [rad/s] the law acts only on estimates this good
+    law_margin_reference: 20.0       # [s] lock margin Jp·Φ/ĉ_g at which the margin factor is 1
+    law_margin_exponent: 0.0         # nominal also scales as (lock margin / reference) ** exponent
+    law_tilt_time: 10.0              # [s] time constant of the float-tilt statistics
     # --- watchdog and time [s] ---
     watchdog_timeout: 0.1            # stale after this long without a measurement
     time_jump_forward: 1.0           # a forward gap beyond this re-initialises the estimator
@@ -47,7 +50,7 @@
     encoder_noise: 1.0e-4            # [rad] PLACEHOLDER noise on top of quantisation
     # --- estimator: rig model (the controller's own numbers, never the simulator's code) ---
     inertia_flywheel_polar: 0.10     # Jp [kg m²] PLACEHOLDER
-    generator_cg: 8.0e-4             # c_g [N m s] PLACEHOLDER (the calibration of PHYSICS §7)
+    generator_cg: 8.0e-4             # c_g [N m s] PLACEHOLDER (the seed calibration, docs/model.md §9)
     spin_axis_jerk_density: 100.0   # [rad²/s⁵] PLACEHOLDER process noise (tuned, docs/control.md)
     flywheel_accel_density: 0.03     # [rad²/s³] PLACEHOLDER process noise (gyroscopic u̇ term)
     initial_speed_std: 100.0         # [rad/s] prior at (re)initialisation

@@ -126,9 +126,9 @@ class BagRecordNode(Node):
 
 def spin(node: BagRecordNode, stop) -> None:
     """The recorder's loop: discovery and diagnostics when due, otherwise wait on the subscriptions and
-    drain every queued message (``io.wait.SubscriptionPump``, rebuilt when a topic is subscribed): rclpy's
-    executor costs ~170 µs a call plus its per-callback overhead, several times the cost of writing a
-    message, and that decides how far the recorder falls behind on a shared machine."""
+    drain every queued message (``io.wait.SubscriptionPump``, rebuilt when a topic is subscribed): a call of
+    rclpy's executor costs several times the writing of a message, and that decides how far the recorder
+    falls behind on a shared machine (docs/benchmarks.md, "Bag recorder")."""
     pump, subs = None, None
     next_discovery = next_diagnostics = time.monotonic()
     while True:

@@ -1,19 +1,24 @@
-"""The semi-active c_c law (idea and gains: docs/control.md; physics: PHYSICS §6, the c_c window).
+"""The semi-active c_c law (idea, gains and how they were obtained: docs/control.md §2; the c_c window of the
+4-DOF model: docs/model.md §5).
 
-Inputs: the estimate (spin-axis speed θ̇, flywheel speed ϑ̇, slip ϑ̇ − θ̇, slip variance) and the time.
-Two filtered signals of the spin-axis speed magnitude |θ̇|:
+Inputs: the estimate (spin-axis speed θ̇, flywheel speed ϑ̇, slip ϑ̇ − θ̇, slip variance), the float's
+measured pitch and yaw, and the time. Two filtered signals of the spin-axis speed magnitude |θ̇|:
 
 - ``fast`` (time constant ``law_fast_time``): removes the 2ω ripple of the ring,
 - ``reference`` (``law_slow_time``): the synchronous speed the device has been holding,
 
 give the relative *speed deficit* ``e = (reference − fast) / reference`` (> 0: the ring is falling behind
 its synchronous speed, the first sign of losing sync). The *slip excess* ``r = |slip|/|ϑ̇| − c_g/(c_c+c_g)``
-is the slip ratio beyond the steady-state one (PHYSICS §3). The raw target is
+is the slip ratio beyond the steady-state one. The raw target is
 
-    target = coupling_cc_nominal · (1 + law_deficit_gain · e + law_deviation_gain · |e| + law_slip_gain · r)
+    target = coupling_cc_nominal · min((reference/law_reference_speed)^law_speed_exponent, law_speed_scale_max)
+                                 · (margin/law_margin_reference)^law_margin_exponent
+                                 · (1 + law_deficit_gain · e + law_deviation_gain · |e| + law_slip_gain · r)
 
-clamped to [coupling_cc_min, coupling_cc_max]. A play (backlash) operator of half-width ``law_deadband``
-holds the target against small wiggles (no chattering), and the command follows the held target at
+with the lock margin ``margin = Jp · RMS float tilt / c_g`` (the controller's own Jp and c_g; the factor is
+1 while ``law_margin_exponent`` is 0, before one ``law_tilt_time`` of float data, or without float angles).
+A play (backlash) operator of half-width ``law_deadband`` holds the target against small wiggles (no
+chattering), the held value is clamped to [coupling_cc_min, coupling_cc_max], and the command follows it at
 most ``coupling_cc_rate_max`` per second. When the estimate is not trusted (slip std above
 ``law_slip_std_max``) or the flywheel is slower than ``law_min_speed`` (not synchronised, spinning up),
 the target is the safe ``coupling_cc_safe``.
@@ -34,6 +39,10 @@ class LawState:
     reference: float = float("nan")
     held: float = float("nan")
     stamp: float | None = None
+    tilt_stamp: float | None = None
+    tilt_mean: tuple = (0.0, 0.0)  # [rad] slow means of float pitch and yaw
+    tilt_square: float = float("nan")  # [rad²] slow mean of the squared deviations (pitch + yaw)
+    tilt_weight: float = 0.0  # [s] of float data behind tilt_square
     terms: dict = field(default_factory=dict)
 
 
@@ -45,9 +54,56 @@ class CouplingLaw:
         self.state = LawState()
 
     def reset(self) -> None:
-        """Forget the speed filters (after an estimator re-initialisation); the held target is kept."""
-        held = self.state.held
-        self.state = LawState(held=held)
+        """Forget the speed filters (after an estimator re-initialisation); the held target and the float's
+        motion statistics are kept."""
+        s = self.state
+        self.state = LawState(held=s.held, tilt_stamp=s.tilt_stamp, tilt_mean=s.tilt_mean, tilt_square=s.tilt_square,
+                              tilt_weight=s.tilt_weight)
+
+    def observe_float(self, stamp: float, pitch: float, yaw: float) -> None:
+        """Feed the float's measured pitch and yaw angles [rad] (joint_states): their slow mean square about
+        their slow means (time constant ``law_tilt_time``) is the sea-strength signal. Non-finite angles are
+        ignored, as are angles beyond ±π (a rig without float encoders: the factor stays 1)."""
+        c, s = self.config, self.state
+        try:
+            pitch, yaw = float(pitch), float(yaw)
+        except (TypeError, ValueError):
+            return
+        if not (abs(pitch) <= math.pi and abs(yaw) <= math.pi):  # NaN, Inf or no float's tilt
+            return
+        if s.tilt_stamp is None or not math.isfinite(s.tilt_square):
+            s.tilt_mean, s.tilt_square, s.tilt_stamp, s.tilt_weight = (pitch, yaw), 0.0, stamp, 0.0
+            return
+        dt = stamp - s.tilt_stamp
+        if not dt > 0:
+            return
+        a = min(dt / c.law_tilt_time, 1.0)
+        m1, m3 = s.tilt_mean
+        m1 += a * (pitch - m1)
+        m3 += a * (yaw - m3)
+        s.tilt_mean = (m1, m3)
+        s.tilt_square += a * ((pitch - m1) ** 2 + (yaw - m3) ** 2 - s.tilt_square)
+        s.tilt_weight = min(s.tilt_weight + dt, c.law_tilt_time)
+        s.tilt_stamp = stamp
+
+    def margin(self) -> float:
+        """The lock margin ``Jp · Φ / c_g`` [s]: Φ the RMS float tilt [rad] measured in joint_states, Jp and c_g
+        the controller's own rig numbers. The ring locks while ``N c_g ≤ Jp ω0 Φc`` (the averaged ring
+        equation): the margin grows with the sea's drive and the flywheel and shrinks with the load. NaN
+        before one ``law_tilt_time`` of float data."""
+        c, s = self.config, self.state
+        if not math.isfinite(s.tilt_square) or s.tilt_weight < c.law_tilt_time:
+            return float("nan")
+        return c.inertia_flywheel_polar * math.sqrt(max(s.tilt_square, 0.0)) / c.generator_cg
+
+    def margin_factor(self) -> float:
+        """(margin / ``law_margin_reference``) ** ``law_margin_exponent`` (the target's clamp to the coupling's
+        range bounds it); 1 while the margin is unknown."""
+        c = self.config
+        m = self.margin()
+        if c.law_margin_exponent == 0.0 or not math.isfinite(m):
+            return 1.0
+        return (m / c.law_margin_reference) ** c.law_margin_exponent if m > 0 else 0.0
 
     def target(self, stamp: float, estimate: Estimate) -> float:
         """The held c_c target [N m s] for this estimate at ``stamp`` [s]."""
@@ -74,15 +130,18 @@ class CouplingLaw:
         steady = c.generator_cg / (cc_now + c.generator_cg) if cc_now + c.generator_cg > 0 else 0.0
         excess = abs(estimate.slip) / abs(estimate.flywheel_speed) - steady
         scale = min((s.reference / c.law_reference_speed) ** c.law_speed_exponent, c.law_speed_scale_max)
+        margin = self.margin_factor()
+        scale *= margin
         raw = c.coupling_cc_nominal * scale * (1.0 + c.law_deficit_gain * deficit + c.law_deviation_gain * abs(deficit)
                                        + c.law_slip_gain * excess)
         s.terms = {"trusted": True, "deficit": deficit, "slip_excess": excess, "speed_scale": scale,
-                   "raw_target": raw}
+                   "margin_factor": margin, "raw_target": raw}
         return self._play(raw)
 
     def _play(self, raw: float) -> float:
+        """The play on the unclamped target, then the range: a target below the range holds the command at
+        its floor (a play on the clamped value would hold it a deadband above)."""
         c, s = self.config, self.state
-        raw = min(max(raw, c.coupling_cc_min), c.coupling_cc_max)
         s.held = min(max(s.held, raw - c.law_deadband), raw + c.law_deadband)
         s.held = min(max(s.held, c.coupling_cc_min), c.coupling_cc_max)
         return s.held
