@@ -5,7 +5,7 @@ import math
 import pytest
 
 from gyropto_ros.jobs import evaluate as ev
-from gyropto_ros.jobs.evaluate import CASES, Run, Sea, check_disjoint, run_policy, summarise, targets
+from gyropto_ros.jobs.evaluate import CASES, Run, Sea, check_disjoint, run_policy, summarize, targets
 
 
 def test_tuning_and_held_out_seas_are_disjoint_in_seeds_and_in_hs_tp():
@@ -71,7 +71,7 @@ def row(case, sea, policy, ret, power, valid=True, steep=0.05):
 def test_summary_counts_the_seas_where_a_fixed_cc_dominates_the_law():
     rs = [row("nominal", "a", "law", 0.9, 4.0), row("nominal", "a", "fixed 0.005", 0.95, 4.1),
           row("nominal", "b", "law", 0.9, 4.0), row("nominal", "b", "fixed 0.005", 0.95, 3.9)]
-    s = summarise(rs)["nominal"]
+    s = summarize(rs)["nominal"]
     assert s["dominated_in"] == ["a"]
     assert s["table"]["best constant"]["net_power"] == pytest.approx(4.0)  # 4.1 in a, 3.9 in b
 

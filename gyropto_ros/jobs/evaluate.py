@@ -157,18 +157,17 @@ class Run:
 # ---- model assembly ----------------------------------------------------------------------------------------
 @lru_cache(maxsize=8)
 def assemble(plant: tuple = ()):
-    """(model, hydrodynamics, sim config) of the configured device with the ``plant`` factors ((key, factor)
-    pairs on DeviceParameters) applied; cached per process."""
-    from gyropto_ros.config import ros_parameters
-    from gyropto_ros.model import GyroptoModel, load_device, load_hydrodynamics
-    from gyropto_ros.model.sim_core import SimConfig
+    """(the Plant, the sim config) of the configured device with the ``plant`` factors ((key, factor) pairs on
+    DeviceParameters) applied; cached per process."""
+    from gyropto_ros.model import load_device
+    from gyropto_ros.model.plant import build_plant
+    from gyropto_ros.sim import load_sim_config
 
+    sim = load_sim_config()
     device = load_device()
     if plant:
         device = dataclasses.replace(device, **{k: getattr(device, k) * f for k, f in plant})
-    hydro = load_hydrodynamics(device)
-    sim = SimConfig.from_parameters(ros_parameters("sim.yaml", "sim_node"))
-    return GyroptoModel(device, hydro, dof=sim.dof), hydro, sim
+    return build_plant(device, dof=sim.dof), sim
 
 
 def _excitation(sea: Sea, hydro, duration: float):
@@ -177,11 +176,6 @@ def _excitation(sea: Sea, hydro, duration: float):
 
     spectrum = jonswap(sea.hs, sea.tp, sea.gamma, sea.seed, ramp_duration=RAMP)
     return spectrum, SpectralExcitation(hydro, spectrum).tabulate(0.0, duration + LOOKAHEAD + 1.0, 0.01)
-
-
-def _start(model, omega0: float):
-    cal = model.device.calibration
-    return model.initial_state(ring=cal.initial_ring, ring_speed=cal.initial_ring_speed * omega0)
 
 
 def _law(run: Run, sim, period: float):
@@ -219,11 +213,11 @@ def run_policy(run: Run) -> dict:
     from gyropto_ros.model.simulate import SimulationResult
 
     t0 = time.perf_counter()
-    model, hydro, sim = assemble(run.case.plant)
-    period = sim.control_period
-    spectrum, excitation = _excitation(run.sea, hydro, run.duration)
+    plant, sim = assemble(run.case.plant)
+    model, period = plant.model, sim.control_period
+    spectrum, excitation = _excitation(run.sea, plant.hydro, run.duration)
     omega0 = float(spectrum.peak_frequency)
-    x0 = _start(model, omega0)
+    x0 = plant.seed_state(omega0)
     if run.policy == "law":
         result = simulate(model, excitation, run.duration, period, coupling_cc=model.device.coupling_cc,
                           controller=_law(run, sim, period), x0=x0, step=sim.physics_step)
@@ -314,10 +308,10 @@ def piecewise_bound(sea: Sea, case: Mismatch, duration: float, values=PIECEWISE_
     from gyropto_ros.model.integrator import Stepper
 
     t0 = time.perf_counter()
-    model, hydro, sim = assemble(case.plant)
-    period = sim.control_period
-    spectrum, excitation = _excitation(sea, hydro, duration)
-    x = _start(model, float(spectrum.peak_frequency))
+    plant, sim = assemble(case.plant)
+    model, period = plant.model, sim.control_period
+    spectrum, excitation = _excitation(sea, plant.hydro, duration)
+    x = plant.seed_state(float(spectrum.peak_frequency))
     n_sub = max(1, int(math.ceil(period / sim.physics_step - 1e-9)))
     stepper = Stepper(model, period / n_sub)
     schedule = []
@@ -380,7 +374,7 @@ def dominates(a: dict, b: dict) -> bool:
     return a["retention"] >= b["retention"] and a["net_power"] >= b["net_power"]
 
 
-def summarise(results: list[dict], n_reference_seas: int = 25) -> dict:
+def summarize(results: list[dict], n_reference_seas: int = 25) -> dict:
     """Per case: the aggregate table, the per-sea dominance count, the bounds and the targets."""
     out = {}
     for case in dict.fromkeys(r["case"] for r in results):
@@ -570,7 +564,7 @@ def evaluate(duration: float, workers: int, out: Path, seas: str = "held-out", c
             if progress and (i + 1) % 25 == 0:
                 progress(f"[evaluate] {i + 1}/{len(todo)} runs, {time.perf_counter() - t0:.0f} s")
     results = fill_shared(results, cases)
-    summary = summarise(results)
+    summary = summarize(results)
     meta = {"command": command or "gyropto evaluate", "duration": duration, "seconds": time.perf_counter() - t0,
             "seas": seas, "overrides": list(overrides)}
     out.mkdir(parents=True, exist_ok=True)
