@@ -271,7 +271,7 @@ def test_in_a_namespace_it_records_that_namespace_and_serves_its_parameters(bag_
     ours = node.create_publisher(Float64, "/rig7/generator/power", contract.MEASUREMENT_PUBLISH)
     other = node.create_publisher(Float64, "/rig8/generator/power", contract.MEASUREMENT_PUBLISH)
     bag = tmp_path / "bag"
-    proc = start("bag_record", "--ros-args", "-r", "__ns:=/rig7", "-p", f"output:={bag}", log_dir=tmp_path)
+    proc = start("bag_record", "--ros-args", "-r", "__ns:=/rig7", "-p", f"output:={bag}", log_dir=tmp_path, env=ENV)
     log = tmp_path / "bag_record.log"
     try:
         assert wait_until(lambda: ours.get_subscription_count() > 0, 20.0, spin=node), log.read_text()
