@@ -11,7 +11,6 @@ callback ever waits for another message; the loop's ``spin_once`` is ``io.wait.S
 from __future__ import annotations
 
 import gc
-import math
 import os
 import time
 
@@ -25,7 +24,7 @@ from std_msgs.msg import Float64
 
 from gyropto_ros.io import contract
 from gyropto_ros.parameters import SIM
-from gyropto_ros.io.convert import stamp_seconds, time_msg
+from gyropto_ros.io.convert import fill_sample, stamp_seconds, time_msg
 from gyropto_ros.io.node_support import declare, log_at, publish_status, run_node
 from gyropto_ros.io.wait import subscription_pump
 from gyropto_ros.sim import NODE_KEY, SimConfig, build_core, parameter_defaults
@@ -91,16 +90,10 @@ class SimNode(Node):
 
     def publish_sample(self) -> None:
         s = self.core.sample()
-        stamp = time_msg(s.time)
-        effort = s.effort.tolist() + [s.coupling_cc]  # the coupling entry: c_c applied over the last period
-        nan = [math.nan]
         m, tr = self._measured_msg, self._truth_msg
-        m.header.stamp = tr.header.stamp = stamp
-        m.position, m.velocity = s.measured_positions.tolist() + nan, s.measured_velocities.tolist() + nan
-        tr.position, tr.velocity = s.positions.tolist() + nan, s.velocities.tolist() + nan
-        m.effort = tr.effort = effort
+        fill_sample(m, tr, s)
         self._pub_joint_states.publish(m)  # first: the others go out while the controller computes its reply
-        self._pub_clock.publish(Clock(clock=stamp))
+        self._pub_clock.publish(Clock(clock=m.header.stamp))
         self._pub_truth.publish(tr)
         self._pub_power.publish(Float64(data=s.generator_power))
 

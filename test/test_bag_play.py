@@ -249,7 +249,8 @@ def test_in_a_namespace_relative_names_resolve_there(bag_context, tmp_path):
     rx = Receiver(node, "/rig7/replayed", Float64)
     stray = Receiver(node, "/gyropto/replayed", Float64)
     proc = start("bag_play", "--ros-args", "-r", "__ns:=/rig7", "-p", f"bag:={bag}", "-p", "as_fast_as_possible:=true",
-                 "-p", "topics:=[generator/power]", "-p", "remap:=['generator/power:=replayed']", log_dir=tmp_path, env=ENV)
+                 "-p", "topics:=[generator/power]", "-p", "remap:=['generator/power:=replayed']", log_dir=tmp_path,
+                 env=ENV)
     try:
         assert wait_until(lambda: len(rx.values) >= 20 or proc.poll() not in (None, 0), 30.0, spin=node), \
             (tmp_path / "bag_play.log").read_text()

@@ -68,8 +68,15 @@ def joint_effort(msg, name: str) -> float | None:
     return None
 
 
-def fill_joint_state(msg, stamp, names: Sequence[str], positions, velocities, efforts) -> None:
-    """Set a JointState's stamp and arrays in place (the publishers reuse one message)."""
-    msg.header.stamp = stamp
-    msg.name = list(names)
-    msg.position, msg.velocity, msg.effort = list(positions), list(velocities), list(efforts)
+def fill_sample(measured, truth, sample) -> None:
+    """Fill the simulator's ``joint_states`` (``measured``) and ``sim/truth`` JointState messages, reused from
+    period to period and named ``[*JOINT_NAMES, COUPLING]``, from one ``sim.SimSample``: the stamp, the
+    positions and velocities of the contract's joints, their efforts, and the coupling entry (position and
+    velocity NaN, effort the c_c applied over the period that ends at the stamp)."""
+    stamp = time_msg(sample.time)
+    effort = sample.effort.tolist() + [sample.coupling_cc]
+    nan = [math.nan]
+    for msg, positions, velocities in ((measured, sample.measured_positions, sample.measured_velocities),
+                                       (truth, sample.positions, sample.velocities)):
+        msg.header.stamp = stamp
+        msg.position, msg.velocity, msg.effort = positions.tolist() + nan, velocities.tolist() + nan, effort
