@@ -21,7 +21,7 @@ sea_states:
     amplitude: 0.10
     phase: 0.0
 
-  # Two-harmonic sea of the physics calibration: η = 0.10 cos(πt) + 0.08 cos(0.8πt + 0.7) m.
+  # Two-harmonic sea of the seed calibration (docs/model.md §9): η = 0.10 cos(πt) + 0.08 cos(0.8πt + 0.7) m.
   two_harmonic:
     kind: harmonics
     components:

@@ -44,7 +44,7 @@ def test_harmonic_seed_is_the_papers_regular_wave():
 
 def test_two_harmonic_is_a_cos_pi_t_plus_a2_cos_0_8_pi_t_plus_0_7():
     entry = yaml.safe_load(config_path("sea_states.yaml").read_text())["sea_states"]["two_harmonic"]
-    a2 = entry["components"][1]["amplitude"]  # the physics calibration owns this number
+    a2 = entry["components"][1]["amplitude"]  # a calibration value (docs/model.md §9)
     sea = load_sea_state("two_harmonic")
     t = np.linspace(0.0, 20.0, 401)
     expected = 0.10 * np.cos(math.pi * t) + a2 * np.cos(0.8 * math.pi * t + 0.7)
