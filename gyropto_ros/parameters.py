@@ -165,9 +165,10 @@ CONTROLLER = (
     Param("law_min_speed", "below this flywheel speed the law holds the safe c_c", "rad/s", gt=0, dynamic=True),
     Param("law_slip_std_max", "the estimate is trusted only with a slip σ below this", "rad/s", gt=0,
           dynamic=True),
-    Param("law_margin_reference", "lock margin Jp·Φ/ĉ_g (Φ: RMS float tilt, ĉ_g: identified) at which the margin "
-          "factor is 1", "s", gt=0, dynamic=True),
-    Param("law_margin_exponent", "the nominal also scales as (lock margin / reference) ** exponent", dynamic=True),
+    Param("law_margin_reference", "lock margin Jp·Φ/c_g (Φ: RMS float tilt; Jp, c_g: this controller's) at which "
+          "the margin factor is 1", "s", gt=0, dynamic=True),
+    Param("law_margin_exponent", "the nominal also scales as (lock margin / reference) ** exponent; 0: off, and the "
+          "float-tilt statistics are not kept", dynamic=True),
     Param("law_tilt_time", "time constant of the float-tilt statistics", "s", gt=0, dynamic=True),
     # time
     Param("watchdog_timeout", "stale (safe c_c) after this long without an accepted measurement", "s", gt=0,

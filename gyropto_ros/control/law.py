@@ -63,8 +63,11 @@ class CouplingLaw:
     def observe_float(self, stamp: float, pitch: float, yaw: float) -> None:
         """Feed the float's measured pitch and yaw angles [rad] (joint_states): their slow mean square about
         their slow means (time constant ``law_tilt_time``) is the sea-strength signal. Non-finite angles are
-        ignored, as are angles beyond ±π (a rig without float encoders: the factor stays 1)."""
+        ignored, as are angles beyond ±π (a rig without float encoders: the factor stays 1). With the margin
+        factor off (``law_margin_exponent`` 0) nothing is kept: it costs the measurement path nothing."""
         c, s = self.config, self.state
+        if c.law_margin_exponent == 0.0:
+            return
         try:
             pitch, yaw = float(pitch), float(yaw)
         except (TypeError, ValueError):
