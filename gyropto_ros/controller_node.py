@@ -212,9 +212,12 @@ class ControllerNode(LifecycleNode):
         else:
             stamp = stamp_seconds(msg.header.stamp)
             if self.sim_time:
-                # The sim clock follows /clock, which rclpy's TimeSource takes best effort (depth 1): it can lag
-                # the measurements (by 7+ periods in lockstep). A measurement cannot arrive before its stamp.
-                arrival = max(arrival, stamp)
+                # On sim time a measurement's time is its stamp. The node's clock follows /clock, which rclpy's
+                # TimeSource takes best effort (depth 1): it lags the measurements (by 7+ periods in lockstep),
+                # and it leads them once a lockstep sim has gone on after a command timeout. Neither says more
+                # than the stamp, and with the stamp the commands depend on the measurements alone: a bag
+                # replayed into a fresh controller gives them bit for bit. The watchdog still ticks on the clock.
+                arrival = stamp
         out = self.controller.on_measurement(stamp, positions, applied, arrival)
         self.publish_command(out.coupling_cc)
         self.publish_estimate(msg.header.stamp, out)

@@ -146,8 +146,8 @@ def test_replay_into_a_fresh_controller_gives_the_same_commands(live_run, bag_co
     assert len(live) >= 0.5 * DURATION * RATE, len(live)
     source = replay_input(bag, tmp_path / "input", answered)
     node = Node("replay_observer", context=bag_context)
-    # offline replay on sim time with no /clock: the node's clock stays at 0, so a measurement's arrival is its
-    # stamp, as it was live in lockstep (the rate limit counts arrival time), and the watchdog never fires
+    # offline replay on sim time with no /clock: a measurement's arrival is its stamp on sim time, live and
+    # replayed (the rate limit counts arrival time), and with the node's clock at 0 the watchdog never fires
     controller = start("controller_node", *ros_arguments({"use_sim_time": True}, [config_path("controller.yaml")]),
                        log_dir=tmp_path, env=ENV)
     player = None

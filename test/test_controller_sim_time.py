@@ -51,3 +51,47 @@ def test_sim_time_watchdog_counts_a_measurement_as_arrived_no_earlier_than_its_s
             rig.close()
         code, _ = interrupt(proc)
         assert code == 0
+
+
+def test_sim_time_commands_follow_the_stamps_when_the_clock_leads_them(context, tmp_path):
+    """A lockstep simulator that went on after a command timeout has its /clock ahead of the measurements the
+    controller still answers. On sim time a measurement's time is its stamp, so the commands are those of the
+    pure Controller fed the stamps as arrival times (a replayed bag gives them bit for bit), not of a rate limit
+    frozen by a clock that stood still ahead of them."""
+    from rosgraph_msgs.msg import Clock
+
+    from gyropto_ros.control import Controller
+    from gyropto_ros.control.config import load_controller_config
+    from gyropto_ros.io.convert import joint_positions, stamp_seconds
+
+    proc = start("controller_node", *ros_arguments({"use_sim_time": True}), log_dir=tmp_path)
+    rig = None
+    try:
+        assert seen(context, proc), (tmp_path / "controller_node.log").read_text()
+        rig = Rig(context)
+        clock = rig.node.create_publisher(Clock, contract.CLOCK, contract.CLOCK_QOS)
+        assert rig.wait_connected() and rig.spin(10.0, lambda: clock.get_subscription_count() > 0)
+        msg = Clock()
+        set_stamp(msg.clock, nanoseconds(1.3))
+        clock.publish(msg)  # ahead of every stamp below, and standing still
+        rig.spin(0.3)
+        rig.k = 200
+        sent = [rig.measurement() for _ in range(40)]  # stamps 1.0 … 1.195 s
+        for m in sent:
+            expected = len(rig.commands) + 1
+            rig.pub.publish(m)
+            assert rig.spin(5.0, lambda e=expected: len(rig.commands) >= e), f"no command for {len(rig.commands)}"
+    finally:
+        if rig is not None:
+            rig.close()
+        code, _ = interrupt(proc)
+        assert code == 0
+
+    def offline(arrival):
+        controller = Controller(load_controller_config())
+        return [controller.on_measurement(stamp_seconds(m.header.stamp), joint_positions(m, list(m.name)), None,
+                                          arrival(stamp_seconds(m.header.stamp))).coupling_cc for m in sent]
+
+    on_stamps, on_clock = offline(lambda stamp: stamp), offline(lambda stamp: max(stamp, 1.3))
+    assert on_stamps != on_clock  # the case tells them apart: the rate limit ramps on stamps, freezes on the clock
+    assert rig.commands == on_stamps, (rig.commands[:5], on_stamps[:5])

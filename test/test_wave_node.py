@@ -225,13 +225,19 @@ def test_wall_clock_stream_leads_the_wall_clock_by_the_horizon(ros_context, tmp_
                  "-p", "preview_horizon:=1.0",
                  log_dir=tmp_path)
     try:
-        assert probe.spin_until(lambda: len(probe.samples) >= 50 and probe.descriptions, proc=proc), _log(tmp_path)
+        def lead():
+            return (max(s for s, _, _ in probe.samples) - time.time_ns()) * 1e-9
+
+        # the first tick sends everything from the sea's origin (up to a second before start-up, on a whole
+        # second) to the horizon: a burst of up to 100 samples, whose first 50 lead by less than the horizon
+        assert probe.spin_until(lambda: len(probe.samples) >= 50 and probe.descriptions and lead() >= 0.88,
+                                proc=proc), _log(tmp_path)
         leads = []
         deadline = time.monotonic() + 1.0
         while time.monotonic() < deadline:
             probe.executor.spin_once(timeout_sec=0.01)
             probe.drain()
-            leads.append((max(s for s, _, _ in probe.samples) - time.time_ns()) * 1e-9)
+            leads.append(lead())
         leads = np.array(leads)
         # the 20 ms tick and DDS delivery (a few ms) sit between the node's clock reading and ours
         assert np.all(leads <= 1.0 + 0.005) and np.all(leads >= 1.0 - 0.02 - 0.1), (leads.min(), leads.max())
