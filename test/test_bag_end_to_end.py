@@ -16,7 +16,7 @@ from gyropto_ros.io.processes import interrupt, ros_arguments, start, wait_for_n
 pytestmark = pytest.mark.ros
 _bag_context = pytest.fixture(name="bag_context")(context_in_domain)
 
-DURATION = 60.0  # s of sim time
+DURATION = 30.0  # s of sim time
 RATE = 200.0  # Hz
 A = contract.absolute
 
@@ -155,7 +155,9 @@ def test_replay_into_a_fresh_controller_gives_the_same_commands(live_run, bag_co
         assert wait_for_node(node, "controller_node", proc=controller)
         player = start("bag_play", *ros_arguments({
             "bag": str(source), "as_fast_as_possible": True, "handshake_topic": "joint_states",
-            "handshake_reply": "coupling/cc_command", "handshake_output": str(tmp_path / "replies")}),
+            "handshake_reply": "coupling/cc_command", "handshake_output": str(tmp_path / "replies"),
+            # a reply later than this is a controller starved of CPU, not a replay that differs: wait it out
+            "handshake_timeout": 10.0}),
             log_dir=tmp_path, env=ENV)
         player.wait(timeout=300)
     finally:

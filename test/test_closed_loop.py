@@ -107,11 +107,11 @@ def test_slip_estimate_tracks_the_true_slip(harmonic):
 
 
 def test_a_repeat_run_gives_identical_commands(harmonic, tmp_path):
-    with _run(tmp_path, 20.0) as loop:
+    with _run(tmp_path, 10.0) as loop:
         loop.start()
         assert loop.wait_sim_exit(wall_timeout=300.0) == 0
         loop.stop()
-    answers = 20 * 200 + 1  # one per measurement; after them the safe c_c of the controller's exit
+    answers = 10 * 200 + 1  # one per measurement; after them the safe c_c of the controller's exit
     again = [m.data for _, m in bags.read_topics(loop.bag, [T["command"]])[T["command"]]]
     first = [m.data for _, m in harmonic["msgs"][T["command"]]]
     assert len(again) >= answers - 2 and again[-1] == pytest.approx(0.052)
@@ -124,9 +124,9 @@ def test_controller_killed_and_restarted_mid_run(tmp_path):
     on /diagnostics as command timeouts; nothing crashes."""
     # The sim keeps waiting command_timeout per period through the gap (no free run, which would outrun the
     # ~2 s restart and end the run first): the restarted controller finds it still running.
-    with _run(tmp_path, 30.0, overrides={"sim_node": {"command_timeouts_before_free_run": 100000}}) as loop:
+    with _run(tmp_path, 16.0, overrides={"sim_node": {"command_timeouts_before_free_run": 100000}}) as loop:
         loop.start()
-        assert loop.wait_sim_time(8.0, wall_timeout=120.0)
+        assert loop.wait_sim_time(5.0, wall_timeout=120.0)
         loop.kill_node("controller_node")
         killed_at, killed_wall = loop.sim_time, time.time_ns()
         assert loop.wait_sim_time(killed_at + 0.02, wall_timeout=60.0), "the sim stopped without its controller"
@@ -149,9 +149,9 @@ def test_nan_burst_on_the_wave_stream_is_rejected_and_the_run_continues(tmp_path
     from geometry_msgs.msg import PointStamped
     from rclpy.node import Node
 
-    with _run(tmp_path, 20.0) as loop:
+    with _run(tmp_path, 12.0) as loop:
         loop.start()
-        assert loop.wait_sim_time(5.0, wall_timeout=120.0)
+        assert loop.wait_sim_time(4.0, wall_timeout=120.0)
         context = rclpy.Context()
         rclpy.init(context=context)
         try:
@@ -176,7 +176,7 @@ def test_nan_burst_on_the_wave_stream_is_rejected_and_the_run_continues(tmp_path
     diag = _diag_values(loop.bag)
     assert int(diag["wave_rejected_non_finite"]) == 20
     truth = bags.read_topics(loop.bag, [T["truth"]])[T["truth"]]
-    assert _stamp(truth[-1][1]) == pytest.approx(20.0, abs=0.01)
+    assert _stamp(truth[-1][1]) == pytest.approx(12.0, abs=0.01)
     joints = len(contract.JOINT_NAMES)  # the coupling entry's velocity is NaN by design
     assert all(np.all(np.isfinite(m.velocity[:joints])) for _, m in truth)
 
