@@ -147,36 +147,38 @@ def test_controller_killed_and_restarted_mid_run(tmp_path):
 def test_nan_burst_on_the_wave_stream_is_rejected_and_the_run_continues(tmp_path):
     import rclpy
     from geometry_msgs.msg import PointStamped
+    from rclpy.duration import Duration
     from rclpy.node import Node
 
-    with _run(tmp_path, 12.0) as loop:
-        loop.start()
-        assert loop.wait_sim_time(4.0, wall_timeout=120.0)
-        context = rclpy.Context()
-        rclpy.init(context=context)
-        try:
-            node = Node("nan_injector", namespace=contract.NAMESPACE, context=context)
-            pub = node.create_publisher(PointStamped, contract.WAVE_ELEVATION, contract.WAVE_STREAM)
+    # The injector exists before the loop starts, so the sim and the recorder have matched it by the time the
+    # NaNs are due (discovery of a late participant can take seconds, in which lockstep runs on for many).
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = Node("nan_injector", namespace=contract.NAMESPACE, context=context)
+        pub = node.create_publisher(PointStamped, contract.WAVE_ELEVATION, contract.WAVE_STREAM)
+        with _run(tmp_path, 14.0) as loop:
+            loop.start()
             # the sim and the recorder subscribe: wait until both matched (the recorder alone would ack too)
-            wait_until(lambda: pub.get_subscription_count() >= 2, 5.0)
-            for k in range(20):  # stamps on the wave grid, ahead of the clock within the wave preview
+            assert wait_until(lambda: pub.get_subscription_count() >= 2, 20.0), pub.get_subscription_count()
+            assert loop.wait_sim_time(4.0, wall_timeout=120.0)
+            now = loop.sim_time  # just sampled: the NaNs are due 3 s of sim time from here, within the preview
+            for k in range(20):  # stamps on the wave grid
                 msg = PointStamped()
-                t_ns = int(round((loop.sim_time + 3.0 + k / 50.0) * 50)) * 20_000_000
+                t_ns = int(round((now + 3.0 + k / 50.0) * 50)) * 20_000_000
                 set_stamp(msg.header.stamp, t_ns)
                 msg.point.z = float("nan")
                 pub.publish(msg)
-            from rclpy.duration import Duration
-
             assert pub.wait_for_all_acked(Duration(seconds=10.0)), "the sim never took the NaN samples"
-            node.destroy_node()
-        finally:
-            rclpy.shutdown(context=context)
-        assert loop.wait_sim_exit(wall_timeout=300.0) == 0
-        loop.stop()
+            assert loop.wait_sim_exit(wall_timeout=300.0) == 0
+            loop.stop()
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
     diag = _diag_values(loop.bag)
     assert int(diag["wave_rejected_non_finite"]) == 20
     truth = bags.read_topics(loop.bag, [T["truth"]])[T["truth"]]
-    assert _stamp(truth[-1][1]) == pytest.approx(12.0, abs=0.01)
+    assert _stamp(truth[-1][1]) == pytest.approx(14.0, abs=0.01)
     joints = len(contract.JOINT_NAMES)  # the coupling entry's velocity is NaN by design
     assert all(np.all(np.isfinite(m.velocity[:joints])) for _, m in truth)
 

@@ -163,8 +163,15 @@ def test_every_exit_delivers_the_safe_cc_20_of_20(kind, ros_context, tmp_path):
                 try:
                     code = proc.wait(timeout=20.0)
                 except subprocess.TimeoutExpired:
+                    # SIGABRT: faulthandler (enabled by run_node) writes every thread's Python stack to the log,
+                    # which says where it hangs (no Python frame: past the interpreter's finalization)
+                    proc.send_signal(signal.SIGABRT)
+                    try:
+                        proc.wait(timeout=5.0)
+                    except subprocess.TimeoutExpired:
+                        pass
                     problems.append((ns, "still running", "moved" if feeder.moved(ns) else "never moved",
-                                     (tmp_path / f"{ns}.log").read_text(errors="replace")[-800:]))
+                                     (tmp_path / f"{ns}.log").read_text(errors="replace")[-3000:]))
                     continue
                 log = (tmp_path / f"{ns}.log").read_text(errors="replace")
                 expected = 1 if kind.startswith("exception") else 0
