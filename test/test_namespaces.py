@@ -44,11 +44,15 @@ class Watcher:
         self.stray: list[str] = []
         self.statuses: dict[str, str] = {}  # status name -> hardware_id
         reliable = contract.MEASUREMENT_PUBLISH
+        # A queue for the whole run: a reliable reader's KEEP_LAST queue that fills up (this process starved of
+        # CPU while rig1's lockstep runs at several hundred Hz) drops its oldest samples, which the test would
+        # count as lost by the loop.
+        deep = contract.profile(contract.Qos(20000))
         for rig in RIGS:
             self.node.create_subscription(JointState, contract.resolve(contract.JOINT_STATES, rig),
-                                          lambda m, rig=rig: self._add(self.joint_states[rig], m), reliable)
+                                          lambda m, rig=rig: self._add(self.joint_states[rig], m), deep)
             self.node.create_subscription(Float64, contract.resolve(contract.CC_COMMAND, rig),
-                                          lambda m, rig=rig: self._add(self.commands[rig], None), contract.COMMAND)
+                                          lambda m, rig=rig: self._add(self.commands[rig], None), deep)
         for topic, msg_type in ((contract.absolute(contract.JOINT_STATES), JointState),
                                 (contract.absolute(contract.CC_COMMAND), Float64), (contract.CLOCK, Clock)):
             self.node.create_subscription(msg_type, topic, lambda m, topic=topic: self.stray.append(topic), reliable
