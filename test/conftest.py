@@ -11,6 +11,10 @@ import pytest
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ["ROS_DOMAIN_ID"] = str(random.SystemRandom().randint(1, 230))
 os.environ.setdefault("PYTHONUNBUFFERED", "1")
+# The test process's own participants use the profile the package's nodes load (config/fastdds_profiles.xml:
+# quick heartbeats and announcements), unless the user set one: its nodes then find the same file here.
+os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE",
+                      str(Path(__file__).resolve().parent.parent / "config" / "fastdds_profiles.xml"))
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
