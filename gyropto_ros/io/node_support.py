@@ -26,6 +26,7 @@ from gyropto_ros.parameters import Param, by_name
 RCLError = _rclpy.RCLError
 EXIT_ERROR = 1
 EXIT_BAD_PARAMETERS = 2
+EXIT_DEADLINE = 10.0  # [s] wall: the longest a node's teardown may take after its close (then: stacks, exit 1)
 INT64_MAX = 2**63 - 1
 
 
@@ -39,7 +40,8 @@ def run_node(factory: Callable[[], Node], args=None, spin: Callable[[Node, StopR
     the node, or malformed ROS arguments, is a refusal to start: the message goes to stderr and the exit code
     is 2. A signal exits 0. An exception anywhere else (a callback's bug) is reported in one line naming where
     it was raised, the node still closes, and the exit code is 1. A crash in native code prints the Python
-    stack of every thread to stderr (faulthandler) before the process dies."""
+    stack of every thread to stderr (faulthandler) before the process dies, and so does a teardown (destroying
+    the node, shutting the context down) that takes longer than ``EXIT_DEADLINE``, which then exits 1."""
     faulthandler.enable()
     use_package_middleware_profile()
     stop = StopRequest()
@@ -78,10 +80,18 @@ def run_node(factory: Callable[[], Node], args=None, spin: Callable[[Node, StopR
                 except Exception as exc:  # noqa: BLE001 - the node must still be destroyed
                     node.get_logger().error(f"close: {type(exc).__name__}: {exc} (raised at {_where(exc)})")
                     code = code or EXIT_ERROR
-            node.destroy_node()
-        stop.close(restore=False)
-        if rclpy.ok():
-            rclpy.shutdown()
+        # The node has said its last word (the controller's safe c_c is delivered). Tearing down its endpoints
+        # and the context must not keep the process alive: past EXIT_DEADLINE, faulthandler writes every
+        # thread's stack to stderr and exits 1.
+        faulthandler.dump_traceback_later(EXIT_DEADLINE, exit=True)
+        try:
+            if node is not None:
+                node.destroy_node()
+            stop.close(restore=False)
+            if rclpy.ok():
+                rclpy.shutdown()
+        finally:
+            faulthandler.cancel_dump_traceback_later()
     return code
 
 
