@@ -32,6 +32,12 @@
     law_margin_reference: 20.0       # [s] lock margin Jp·Φ/ĉ_g at which the margin factor is 1
     law_margin_exponent: 0.0         # nominal also scales as (lock margin / reference) ** exponent
     law_tilt_time: 10.0              # [s] time constant of the float-tilt statistics
+    law_utilisation_gain: 0.0        # [1/s] lock-utilisation factor: d ln(factor)/dt = gain · (reference − peak); 0 = off
+    law_utilisation_reference: 0.85  # share of the ring's drive capacity aimed at (the lock breaks at 1)
+    law_utilisation_time: 4.0        # [s] averaging of the float motion demodulated by the ring
+    law_utilisation_release: 20.0    # [s] release time of the utilisation peak tracker
+    law_utilisation_factor_min: 0.25 # bounds of the factor
+    law_utilisation_factor_max: 4.0
     # --- watchdog and time [s] ---
     watchdog_timeout: 0.1            # stale after this long without a measurement
     time_jump_forward: 1.0           # a forward gap beyond this re-initialises the estimator

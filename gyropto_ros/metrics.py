@@ -75,3 +75,24 @@ def coefficient_of_variation(x) -> float:
     x = np.asarray(x, dtype=float)
     m = np.mean(x)
     return float(np.std(x) / abs(m)) if m != 0 else float("nan")
+
+
+def lock_utilisation(t, pitch, yaw, ring, ring_speed, window: float = 4.0, detrend: float = 10.0) -> np.ndarray:
+    """The share of the ring's gyroscopic drive capacity in use, ``U`` ∈ [−1, 1], per sample, from measured
+    angles only: the float's pitch and yaw [rad] (their trailing means over ``detrend`` s removed), the ring
+    angle ψ [rad] and the sign of the ring speed [rad/s].
+
+    The drive torque on the ring is ``G v`` with ``v = φ̇1 cos ψ − φ̇3 sin ψ`` (docs/model.md §5): with the
+    float's motion demodulated by the ring, ``z = (φ1 + i φ3) e^{iψ}``, averaged over ``window`` s to its
+    co-rotating part ``z̄``, the mean drive is ``|G| ψ̇ |z̄| U`` with ``U = sign(ψ̇) Im z̄ / |z̄|``: the sine of
+    the lock's phase. A lock holds where the load needs U < 1; U near 1 is the fold of the averaged ring
+    equation, beyond which the lock breaks. NaN where ``z̄`` is 0."""
+    t = np.asarray(t, dtype=float)
+    p1 = np.asarray(pitch, dtype=float) - trailing_mean(t, pitch, detrend)
+    p3 = np.asarray(yaw, dtype=float) - trailing_mean(t, yaw, detrend)
+    z = (p1 + 1j * p3) * np.exp(1j * np.asarray(ring, dtype=float))
+    re, im = trailing_mean(t, z.real, window), trailing_mean(t, z.imag, window)
+    sense = np.sign(trailing_mean(t, ring_speed, window))
+    size = np.hypot(re, im)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(size > 0, sense * im / size, np.nan)

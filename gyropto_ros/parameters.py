@@ -170,6 +170,16 @@ CONTROLLER = (
     Param("law_margin_exponent", "the nominal also scales as (lock margin / reference) ** exponent; 0: off, and the "
           "float-tilt statistics are not kept", dynamic=True),
     Param("law_tilt_time", "time constant of the float-tilt statistics", "s", gt=0, dynamic=True),
+    Param("law_utilisation_gain", "rate of the lock-utilisation factor: d ln(factor)/dt = gain · (reference − "
+          "utilisation peak); 0: off, and the lock phase is not kept", "1/s", ge=0, dynamic=True),
+    Param("law_utilisation_reference", "share of the ring's drive capacity the factor steers the utilisation "
+          "peak to (the lock breaks at 1)", gt=0, le=1, dynamic=True),
+    Param("law_utilisation_time", "averaging time of the float motion demodulated by the ring (its co-rotating "
+          "part)", "s", gt=0, dynamic=True),
+    Param("law_utilisation_release", "release time of the utilisation peak tracker (its attack is instant)", "s",
+          gt=0, dynamic=True),
+    Param("law_utilisation_factor_min", "lower bound of the lock-utilisation factor", gt=0, le=1, dynamic=True),
+    Param("law_utilisation_factor_max", "upper bound of the lock-utilisation factor", ge=1, dynamic=True),
     # time
     Param("watchdog_timeout", "stale (safe c_c) after this long without an accepted measurement", "s", gt=0,
           dynamic=True),

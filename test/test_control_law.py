@@ -158,3 +158,47 @@ def test_without_float_angles_the_margin_factor_is_one():
         law.observe_float(k * 0.005, float("nan"), None)
     assert math.isnan(law.margin()) and law.margin_factor() == 1.0
     assert settle(law)[0] == pytest.approx(cfg.coupling_cc_nominal)
+
+
+def run_lock(law, phase, seconds, t0=0.0, dt=0.005, omega=math.pi, tilt=0.1):
+    """A float tilt co-rotating with a ring that turns backwards (ψ̇ = −ω, θ̇ < 0 as in the estimates here) at
+    the lock phase ``phase`` [rad]: the utilisation is −sin(phase)."""
+    t, out = t0, None
+    for _ in range(int(seconds / dt)):
+        ring = -omega * t
+        z = tilt * complex(math.cos(phase - ring), math.sin(phase - ring))
+        law.observe_float(t, z.real + 0.02, z.imag, ring)
+        out = law.target(t, estimate())
+        t += dt
+    return out, t
+
+
+@pytest.mark.parametrize("utilisation", [0.5, 0.95])
+def test_the_lock_utilisation_factor_stiffens_with_margin_and_softens_near_the_fold(utilisation):
+    """d ln(factor)/dt = gain · (reference − utilisation peak): below the reference the target grows, above it
+    shrinks, at the integrated rate."""
+    cfg = BASE.replace(law_deficit_gain=0.0, coupling_cc_nominal=0.02, law_deadband=0.0, coupling_cc_max=1.0,
+                       law_utilisation_gain=0.02, law_utilisation_reference=0.85)
+    law = CouplingLaw(cfg)
+    _, t = run_lock(law, -math.asin(utilisation), cfg.law_tilt_time + 10.0)  # the statistics fill up
+    assert law.utilisation(-70.0) == pytest.approx(utilisation, abs=0.03)  # the exponential filters leave a ripple
+    start = law.state.utilisation_factor
+    out, _ = run_lock(law, -math.asin(utilisation), 20.0, t0=t)
+    expected = start * math.exp(cfg.law_utilisation_gain * 20.0 * (0.85 - utilisation))
+    assert law.state.utilisation_factor == pytest.approx(expected, rel=0.02)
+    assert out == pytest.approx(cfg.coupling_cc_nominal * law.state.utilisation_factor, rel=1e-6)
+    assert (out > cfg.coupling_cc_nominal) == (utilisation < 0.85)
+
+
+def test_the_lock_utilisation_factor_is_bounded_and_off_costs_nothing():
+    cfg = BASE.replace(law_deficit_gain=0.0, coupling_cc_nominal=0.02, law_deadband=0.0, coupling_cc_max=1.0,
+                       law_utilisation_gain=1.0, law_utilisation_factor_min=0.5, law_utilisation_factor_max=2.0)
+    law = CouplingLaw(cfg)
+    run_lock(law, -math.asin(0.2), 40.0)
+    assert law.state.utilisation_factor == 2.0
+    run_lock(law, -math.asin(0.999), 40.0, t0=40.0)
+    assert law.state.utilisation_factor == 0.5
+    off = CouplingLaw(BASE.replace(law_deficit_gain=0.0, law_deadband=0.0))  # the configured default: gain 0
+    out, _ = run_lock(off, -math.asin(0.2), 20.0)
+    assert off.state.lock_phasor == (0.0, 0.0) and off.state.tilt_stamp is None
+    assert out == pytest.approx(BASE.coupling_cc_nominal)

@@ -36,3 +36,24 @@ def test_coefficient_of_variation():
 def test_non_increasing_time_rejected():
     with pytest.raises(ValueError, match="strictly increasing"):
         metrics.trailing_mean(np.array([0.0, 1.0, 1.0]), np.zeros(3), 1.0)
+
+
+@pytest.mark.parametrize("sense", [1.0, -1.0])
+@pytest.mark.parametrize("phase_deg", [-60.0, -30.0, 0.0, 45.0, 90.0])
+def test_lock_utilisation_is_the_share_of_the_drive_a_rotating_tilt_gives_the_ring(sense, phase_deg):
+    """A float tilt that co-rotates with the ring at a fixed phase γ: the drive ``G v`` averaged, over its
+    capacity ``|G| |ψ̇| Φ``, is the utilisation (computed from the velocities here, from the angles there)."""
+    from gyropto_ros.metrics import lock_utilisation
+
+    omega, tilt, gamma = np.pi, 0.1, np.radians(phase_deg)  # T = 2 s: both windows hold whole periods
+    t = np.arange(0.0, 40.0, 0.005)
+    ring = sense * omega * t + 0.3
+    tilt_vector = tilt * np.exp(1j * (gamma - ring))  # φ1 + i φ3
+    pitch, yaw = tilt_vector.real + 0.02, tilt_vector.imag - 0.01  # offsets: removed by the detrend
+    rate = -1j * sense * omega * tilt_vector  # d/dt (φ1 + i φ3)
+    v = rate.real * np.cos(ring) - rate.imag * np.sin(ring)
+    g = sense * 7.0  # the flywheel's angular momentum turns with the ring
+    drive_share = np.mean(g * v) / (abs(g) * omega * tilt) * sense  # > 0: along the ring's motion
+    u = lock_utilisation(t, pitch, yaw, ring, np.full_like(t, sense * omega))
+    late = t > 20.0
+    assert np.allclose(u[late], drive_share, atol=2e-3), (u[late].min(), u[late].max(), drive_share)

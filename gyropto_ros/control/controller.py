@@ -160,7 +160,7 @@ class Controller:
         if self.watchdog.feed(arrival):
             note = "measurements resumed" + (f"; {note}" if note else "")
         estimate = self.estimator.estimate()
-        self.law.observe_float(stamp, positions[0], positions[1])  # float_pitch, float_yaw
+        self.law.observe_float(stamp, positions[0], positions[1], positions[2])  # float_pitch, float_yaw, ring
         target = self.law.target(stamp, estimate)
         trusted = self._trusted(estimate)
         if trusted:

@@ -12,11 +12,15 @@ its synchronous speed, the first sign of losing sync). The *slip excess* ``r = |
 is the slip ratio beyond the steady-state one. The raw target is
 
     target = coupling_cc_nominal · min((reference/law_reference_speed)^law_speed_exponent, law_speed_scale_max)
-                                 · (margin/law_margin_reference)^law_margin_exponent
+                                 · (margin/law_margin_reference)^law_margin_exponent · g
                                  · (1 + law_deficit_gain · e + law_deviation_gain · |e| + law_slip_gain · r)
 
 with the lock margin ``margin = Jp · RMS float tilt / c_g`` (the controller's own Jp and c_g; the factor is
-1 while ``law_margin_exponent`` is 0, before one ``law_tilt_time`` of float data, or without float angles).
+1 while ``law_margin_exponent`` is 0, before one ``law_tilt_time`` of float data, or without float angles),
+and the lock-utilisation factor ``g``: the float's motion demodulated by the ring angle gives the share ``U``
+of the ring's drive capacity in use (the lock breaks at 1); ``g`` integrates ``law_utilisation_gain ·
+(law_utilisation_reference − peak of U)`` in its logarithm, so it stiffens the coupling while the lock has
+margin and softens it when U nears 1, whatever the plant's Jp and c_g (1 while the gain is 0).
 A play (backlash) operator of half-width ``law_deadband`` holds the target against small wiggles (no
 chattering), the held value is clamped to [coupling_cc_min, coupling_cc_max], and the command follows it at
 most ``coupling_cc_rate_max`` per second. When the estimate is not trusted (slip std above
@@ -43,6 +47,10 @@ class LawState:
     tilt_mean: tuple = (0.0, 0.0)  # [rad] slow means of float pitch and yaw
     tilt_square: float = float("nan")  # [rad²] slow mean of the squared deviations (pitch + yaw)
     tilt_weight: float = 0.0  # [s] of float data behind tilt_square
+    lock_phasor: tuple = (0.0, 0.0)  # slow mean of (φ1' + i φ3') e^{iψ} (real, imaginary) [rad]
+    utilisation_peak: float = float("nan")  # peak tracker of the lock utilisation
+    utilisation_factor: float = 1.0  # the factor on the target
+    utilisation_stamp: float | None = None
     terms: dict = field(default_factory=dict)
 
 
@@ -58,15 +66,19 @@ class CouplingLaw:
         motion statistics are kept."""
         s = self.state
         self.state = LawState(held=s.held, tilt_stamp=s.tilt_stamp, tilt_mean=s.tilt_mean, tilt_square=s.tilt_square,
-                              tilt_weight=s.tilt_weight)
+                              tilt_weight=s.tilt_weight, lock_phasor=s.lock_phasor,
+                              utilisation_peak=s.utilisation_peak, utilisation_factor=s.utilisation_factor)
 
-    def observe_float(self, stamp: float, pitch: float, yaw: float) -> None:
-        """Feed the float's measured pitch and yaw angles [rad] (joint_states): their slow mean square about
-        their slow means (time constant ``law_tilt_time``) is the sea-strength signal. Non-finite angles are
-        ignored, as are angles beyond ±π (a rig without float encoders: the factor stays 1). With the margin
-        factor off (``law_margin_exponent`` 0) nothing is kept: it costs the measurement path nothing."""
+    def observe_float(self, stamp: float, pitch: float, yaw: float, ring: float = float("nan")) -> None:
+        """Feed the float's measured pitch and yaw angles [rad] and the ring angle ψ [rad] (joint_states):
+        the mean square of pitch and yaw about their slow means (time constant ``law_tilt_time``) is the
+        sea-strength signal; their deviations demodulated by the ring, ``(φ1' + i φ3') e^{iψ}``, averaged over
+        ``law_utilisation_time``, are the lock's phasor (``utilisation``). Non-finite angles are ignored, as
+        are float angles beyond ±π (a rig without float encoders: the factors stay 1). With both factors off
+        (``law_margin_exponent`` and ``law_utilisation_gain`` 0) nothing is kept: it costs the measurement
+        path nothing."""
         c, s = self.config, self.state
-        if c.law_margin_exponent == 0.0:
+        if c.law_margin_exponent == 0.0 and c.law_utilisation_gain == 0.0:
             return
         try:
             pitch, yaw = float(pitch), float(yaw)
@@ -76,6 +88,7 @@ class CouplingLaw:
             return
         if s.tilt_stamp is None or not math.isfinite(s.tilt_square):
             s.tilt_mean, s.tilt_square, s.tilt_stamp, s.tilt_weight = (pitch, yaw), 0.0, stamp, 0.0
+            s.lock_phasor = (0.0, 0.0)
             return
         dt = stamp - s.tilt_stamp
         if not dt > 0:
@@ -85,9 +98,53 @@ class CouplingLaw:
         m1 += a * (pitch - m1)
         m3 += a * (yaw - m3)
         s.tilt_mean = (m1, m3)
-        s.tilt_square += a * ((pitch - m1) ** 2 + (yaw - m3) ** 2 - s.tilt_square)
+        d1, d3 = pitch - m1, yaw - m3
+        s.tilt_square += a * (d1 ** 2 + d3 ** 2 - s.tilt_square)
         s.tilt_weight = min(s.tilt_weight + dt, c.law_tilt_time)
         s.tilt_stamp = stamp
+        try:
+            ring = float(ring)
+        except (TypeError, ValueError):
+            return
+        if c.law_utilisation_gain > 0.0 and math.isfinite(ring):
+            b = min(dt / c.law_utilisation_time, 1.0)
+            cos, sin = math.cos(ring), math.sin(ring)
+            zr, zi = s.lock_phasor
+            s.lock_phasor = (zr + b * (d1 * cos - d3 * sin - zr), zi + b * (d1 * sin + d3 * cos - zi))
+
+    def utilisation(self, sense: float) -> float:
+        """The share of the ring's gyroscopic drive capacity in use (``metrics.lock_utilisation``, online):
+        ``sign(ψ̇) · Im z̄ / |z̄|`` of the lock's phasor, the sine of the lock's phase; the lock breaks near 1.
+        NaN before one ``law_tilt_time`` of float data, or without the ring's angle."""
+        s = self.state
+        zr, zi = s.lock_phasor
+        size = math.hypot(zr, zi)
+        if s.tilt_weight < self.config.law_tilt_time or not size > 0 or sense == 0:
+            return float("nan")
+        return math.copysign(1.0, sense) * zi / size
+
+    def _utilisation_factor(self, stamp: float, sense: float) -> float:
+        """The factor on the target that steers the utilisation's peak to ``law_utilisation_reference``:
+        ``d ln(factor)/dt = law_utilisation_gain · (reference − peak)``, the peak tracking the utilisation with
+        an instant attack and a ``law_utilisation_release`` release, within ``[law_utilisation_factor_min,
+        law_utilisation_factor_max]``. 1 while off; held while the utilisation is unknown."""
+        c, s = self.config, self.state
+        if c.law_utilisation_gain == 0.0:
+            return 1.0
+        u = self.utilisation(sense)
+        last, s.utilisation_stamp = s.utilisation_stamp, stamp
+        if not math.isfinite(u) or last is None or not stamp > last:
+            return s.utilisation_factor
+        dt = stamp - last
+        peak = s.utilisation_peak
+        if not math.isfinite(peak) or u > peak:
+            peak = u  # instant attack
+        else:
+            peak += min(dt / c.law_utilisation_release, 1.0) * (u - peak)
+        s.utilisation_peak = peak
+        factor = s.utilisation_factor * math.exp(c.law_utilisation_gain * dt * (c.law_utilisation_reference - peak))
+        s.utilisation_factor = min(max(factor, c.law_utilisation_factor_min), c.law_utilisation_factor_max)
+        return s.utilisation_factor
 
     def margin(self) -> float:
         """The lock margin ``Jp · Φ / c_g`` [s]: Φ the RMS float tilt [rad] measured in joint_states, Jp and c_g
@@ -134,11 +191,12 @@ class CouplingLaw:
         excess = abs(estimate.slip) / abs(estimate.flywheel_speed) - steady
         scale = min((s.reference / c.law_reference_speed) ** c.law_speed_exponent, c.law_speed_scale_max)
         margin = self.margin_factor()
-        scale *= margin
+        lock = self._utilisation_factor(stamp, estimate.spin_axis_speed)
+        scale *= margin * lock
         raw = c.coupling_cc_nominal * scale * (1.0 + c.law_deficit_gain * deficit + c.law_deviation_gain * abs(deficit)
                                        + c.law_slip_gain * excess)
         s.terms = {"trusted": True, "deficit": deficit, "slip_excess": excess, "speed_scale": scale,
-                   "margin_factor": margin, "raw_target": raw}
+                   "margin_factor": margin, "utilisation_factor": lock, "raw_target": raw}
         return self._play(raw)
 
     def _play(self, raw: float) -> float:
