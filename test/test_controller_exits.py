@@ -153,7 +153,9 @@ def test_every_exit_delivers_the_safe_cc_20_of_20(kind, ros_context, tmp_path):
             if kind == "lifecycle shutdown":
                 assert wait_until(lambda fs=futures: all(f.done() for f in fs.values()), 20.0)
                 assert all(f.result().success for f in futures.values())
-                time.sleep(0.3)  # the safe command on its way; then the finalized node is stopped
+                # the safe command was acknowledged before the transition returned; once the feeder has taken
+                # it, the finalized nodes are stopped
+                wait_until(lambda f=feeder, n=namespaces, t=t_action: all(f.last_after(x, t) == SAFE for x in n), 10.0)
                 for proc in procs.values():
                     proc.send_signal(signal.SIGINT)
             if kind.startswith("exception"):  # each raises once its law has moved 20 times: under load that
@@ -179,6 +181,9 @@ def test_every_exit_delivers_the_safe_cc_20_of_20(kind, ros_context, tmp_path):
                     t_action = 0.0  # the raise happened in the node: its last command counts
                     if "stopping on RuntimeError: a bug in a callback" not in log:
                         problems.append((ns, "no one-line report of the exception", log[-500:]))
+                # "acknowledged" means in the feeder's DDS queue: its spinning thread, starved under load, may not
+                # have taken it yet (and takes the commands before it first)
+                wait_until(lambda f=feeder, n=ns, t=t_action: f.last_after(n, t) == SAFE, 10.0)
                 last = feeder.last_after(ns, t_action)
                 if last == SAFE and code == expected and "Traceback" not in log:
                     delivered += 1
@@ -211,8 +216,8 @@ def test_a_deactivate_delivers_the_safe_cc_20_of_20_and_activate_resumes(ros_con
             request.transition.id = Transition.TRANSITION_DEACTIVATE
             future = client.call_async(request)
             assert wait_until(future.done, 10.0) and future.result().success
-            time.sleep(0.05)
-            delivered += feeder.last_after(ns, t_action) == SAFE
+            # acknowledged before the transition returned; the feeder's thread takes it when it gets the CPU
+            delivered += wait_until(lambda t=t_action: feeder.last_after(ns, t) == SAFE, 10.0)
             request.transition.id = Transition.TRANSITION_ACTIVATE
             future = client.call_async(request)
             assert wait_until(future.done, 10.0) and future.result().success
