@@ -53,8 +53,10 @@ class Receiver:
         node.create_subscription(msg_class, topic, self.on_msg,
                                  QoSProfile(depth=5000, reliability=ReliabilityPolicy.RELIABLE))
 
-    def on_msg(self, msg):
-        self.times.append(time.monotonic())
+    def on_msg(self, msg, info):
+        # the player's timing is judged by when it published (the DDS source timestamp), not by when this
+        # test's own process, starved on a loaded machine, got round to taking the message
+        self.times.append(info["source_timestamp"] * 1e-9)
         self.values.append(msg.data if hasattr(msg, "data") else msg.position[0])
 
 
