@@ -23,23 +23,17 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from gyropto_ros.jobs import evaluate  # noqa: E402
 from gyropto_ros.metrics import lock_utilisation  # noqa: E402
-from gyropto_ros.model.simulate import SimulationResult  # noqa: E402
 
 DEFAULT_VALUES = (0.005, 0.0075, 0.01, 0.015, 0.02, 0.03)
 
 
 def fixed_run(sea, coupling_cc: float, duration: float):
     """(the run's protocol metrics, its utilisation per sample, t) at a fixed c_c, nominal plant."""
-    plant, sim = evaluate.assemble(())
-    spectrum, excitation = evaluate._excitation(sea, plant.hydro, duration)
-    omega0 = float(spectrum.peak_frequency)
-    t, states, ccs = evaluate._open_loop(plant.model, excitation, plant.seed_state(omega0), duration,
-                                         [coupling_cc], sim.control_period, sim.physics_step)
-    m1, m3 = excitation.moments(t)
-    result = SimulationResult(plant.model, t, states, ccs, m1, m3, sim.physics_step)
-    pos, vel = plant.model.joint_positions(states), plant.model.joint_velocities(states)
-    u = lock_utilisation(t, pos[:, 0], pos[:, 1], pos[:, 2], vel[:, 2])
-    return evaluate.metrics(result, spectrum, omega0), u, t
+    result, spectrum, omega0 = evaluate.simulate_run(evaluate.Run(sea, evaluate.CASES[0], "fixed", coupling_cc,
+                                                                  duration=duration))
+    pos, vel = result.positions, result.model.joint_velocities(result.states)
+    u = lock_utilisation(result.t, pos[:, 0], pos[:, 1], pos[:, 2], vel[:, 2])
+    return evaluate.metrics(result, spectrum, omega0), u, result.t
 
 
 def main(argv=None) -> int:

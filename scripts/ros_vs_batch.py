@@ -45,39 +45,36 @@ def write_record(spectrum, duration: float, path: Path, rate: float = 50.0) -> P
     return path
 
 
-def ros_metrics(bag: Path, model, omega0: float, skip: float) -> dict:
-    """The protocol's figures from a run's bag: sim/truth (true joint velocities), generator/power, the
-    applied c_c (the coupling entry of joint_states)."""
-    from gyropto_ros import metrics
+def ros_metrics(bag: Path, model, omega0: float) -> dict:
+    """The protocol's figures (``evaluate.spin_metrics``) from a run's bag: sim/truth (true joint velocities),
+    generator/power, the applied c_c (the coupling entry of joint_states, at the truth's stamps)."""
     from gyropto_ros.io import bags, contract
+    from gyropto_ros.jobs.evaluate import spin_metrics, stored_energy
 
     topics = {k: contract.absolute(v) for k, v in (("truth", contract.SIM_TRUTH),
                                                    ("power", contract.GENERATOR_POWER),
                                                    ("joints", contract.JOINT_STATES))}
     data = bags.read_topics(bag, list(topics.values()))
-    truth = data[topics["truth"]]
-    t = np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in truth])
+
+    def stamps(messages):
+        return np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in messages])
+
+    truth, joints = data[topics["truth"]], data[topics["joints"]]
+    t = stamps(truth)
     v = np.array([list(m.velocity[:5]) for _, m in truth])
     power = np.array([m.data for _, m in data[topics["power"]]])
     n = min(len(t), len(power))
     t, v, power = t[:n], v[:n], power[:n]
-    keep = t >= skip
-    i0 = int(np.argmax(keep))
-    d = model.device
-    stored = 0.5 * d.inertia_ring_free * v[:, 2] ** 2 + 0.5 * d.inertia_flywheel_polar * v[:, 4] ** 2
-    span = float(t[-1] - t[i0])
     coupling = len(contract.JOINT_NAMES)
-    cc = np.array([m.effort[coupling] for _, m in data[topics["joints"]]])
-    return {"retention": metrics.sync_retention(t, v[:, 2], omega0, after=skip),
-            "mean_power": float(np.mean(power[keep])),
-            "net_power": float(np.mean(power[keep])) + float(stored[-1] - stored[i0]) / span,
-            "mean_cc": float(np.mean(cc[len(cc) - int(keep.sum()):])) if cc.size else float("nan"),
-            "samples": int(n), "end": float(t[-1])}
+    cc = np.interp(t, stamps(joints), [m.effort[coupling] for _, m in joints])
+    out = spin_metrics(t, v[:, 2], power, stored_energy(model.device, v[:, 2], v[:, 4]), cc, omega0)
+    out.update(samples=int(n), end=float(t[-1]))
+    return out
 
 
 def run_ros(sea, duration: float, out: Path, plant, omega0: float) -> tuple[dict, float]:
     from gyropto_ros.io.closed_loop import ClosedLoop
-    from gyropto_ros.jobs.evaluate import RAMP, SKIP
+    from gyropto_ros.jobs.evaluate import RAMP
     from gyropto_ros.waves import jonswap
 
     out.mkdir(parents=True, exist_ok=True)
@@ -95,7 +92,7 @@ def run_ros(sea, duration: float, out: Path, plant, omega0: float) -> tuple[dict
     wall = time.monotonic() - wall0
     if code != 0 or any(c != 0 for c, _ in stops.values()):
         raise RuntimeError(f"{sea.label}: sim exit {code}, stops {stops}; logs in {out / 'logs'}")
-    return ros_metrics(loop.bag, plant.model, omega0, SKIP), wall
+    return ros_metrics(loop.bag, plant.model, omega0), wall
 
 
 def main(argv=None) -> int:

@@ -207,12 +207,11 @@ def _law(run: Run, sim, period: float):
     return controller
 
 
-def run_policy(run: Run) -> dict:
-    """One simulation; the run's metrics (and a thinned trace for the plots)."""
+def simulate_run(run: Run):
+    """One simulation of ``run``: (its ``SimulationResult``, the sea's spectrum, the sea's peak frequency ω0)."""
     from gyropto_ros.model import simulate
     from gyropto_ros.model.simulate import SimulationResult
 
-    t0 = time.perf_counter()
     plant, sim = assemble(run.case.plant)
     model, period = plant.model, sim.control_period
     spectrum, excitation = _excitation(run.sea, plant.hydro, run.duration)
@@ -228,6 +227,14 @@ def run_policy(run: Run) -> dict:
                                     sim.physics_step)
         m1, m3 = excitation.moments(t)
         result = SimulationResult(model, t, states, ccs, m1, m3, sim.physics_step)
+    return result, spectrum, omega0
+
+
+def run_policy(run: Run) -> dict:
+    """One simulation; the run's metrics (and a thinned trace for the plots)."""
+    t0 = time.perf_counter()
+    result, spectrum, omega0 = simulate_run(run)
+    period = assemble(run.case.plant)[1].control_period
     out = metrics(result, spectrum, omega0)
     out.update(sea=run.sea.label, hs=run.sea.hs, tp=run.sea.tp, seed=run.sea.seed, steepness=run.sea.steepness,
                case=run.case.name, policy=run.label, seconds=time.perf_counter() - t0)
@@ -268,35 +275,50 @@ def _open_loop(model, excitation, x0, duration: float, values, period: float, st
 def spin_energy(model, states) -> np.ndarray:
     """Kinetic energy stored in the ring's and the flywheel's spin, ½ J2r ψ̇² + ½ Jp ϑ̇² [J], per state."""
     v = model.joint_velocities(np.atleast_2d(states))
-    d = model.device
-    return 0.5 * d.inertia_ring_free * v[:, 2] ** 2 + 0.5 * d.inertia_flywheel_polar * v[:, 4] ** 2
+    return stored_energy(model.device, v[:, 2], v[:, 4])
+
+
+def stored_energy(device, ring_speed, flywheel_speed) -> np.ndarray:
+    """½ J2r ψ̇² + ½ Jp ϑ̇² [J] from the ring's and the flywheel's speeds [rad/s]."""
+    ring_speed, flywheel_speed = np.asarray(ring_speed), np.asarray(flywheel_speed)
+    return 0.5 * device.inertia_ring_free * ring_speed ** 2 + 0.5 * device.inertia_flywheel_polar * flywheel_speed ** 2
+
+
+def spin_metrics(t, ring_speed, power, stored, coupling_cc, omega0: float) -> dict:
+    """The protocol's synchronisation and power metrics over t ≥ SKIP from the arrays of one run: times [s],
+    the ring's speed ψ̇ [rad/s], the generator power [W], the stored spin energy [J] and the applied c_c
+    [N m s] at those times (a ROS run's bag gives the same arrays)."""
+    from gyropto_ros.metrics import SYNC_TOLERANCE, SYNC_WINDOW, coefficient_of_variation, sync_retention, trailing_mean
+
+    t, power, stored, coupling_cc = (np.asarray(a, dtype=float) for a in (t, power, stored, coupling_cc))
+    keep = t >= SKIP
+    i0 = int(np.argmax(keep))
+    span = float(t[-1] - t[i0])
+    mean_power = float(np.mean(power[keep]))
+    mean = np.abs(trailing_mean(t, ring_speed, SYNC_WINDOW))[keep]
+    return {"omega0": omega0,
+            "retention": sync_retention(t, ring_speed, omega0, after=SKIP),
+            "locked": float(np.mean(mean >= (1 - SYNC_TOLERANCE) * omega0)),
+            "above_band": float(np.mean(mean > (1 + SYNC_TOLERANCE) * omega0)),
+            "net_power": mean_power + float(stored[-1] - stored[i0]) / span, "mean_power": mean_power,
+            "power_cov": coefficient_of_variation(power[keep]),
+            "mean_cc": float(np.mean(coupling_cc[keep]))}
 
 
 def metrics(result, spectrum, omega0: float) -> dict:
     """The protocol's metrics of one run over t ≥ SKIP (module docstring)."""
-    from gyropto_ros.metrics import SYNC_TOLERANCE, SYNC_WINDOW, coefficient_of_variation, sync_retention, trailing_mean
     from gyropto_ros.model.validity import float_motion
 
-    t, power = result.t, result.generator_power
+    t = result.t
     keep = t >= SKIP
-    i0 = int(np.argmax(keep))
-    span = float(t[-1] - t[i0])
-    stored = spin_energy(result.model, result.states)
-    mean_power = float(np.mean(power[keep]))
-    net = mean_power + float(stored[-1] - stored[i0]) / span
-    mean = np.abs(trailing_mean(t, result.ring_speed, SYNC_WINDOW))[keep]
-    above = mean > (1 + SYNC_TOLERANCE) * omega0
+    out = spin_metrics(t, result.ring_speed, result.generator_power, spin_energy(result.model, result.states),
+                       result.coupling_cc, omega0)
     device = result.model.device
     motion = float_motion(result.positions[keep, 0], result.positions[keep, 1], spectrum.elevation(t[keep]),
                           device.lever_length, 0.5 * device.float_diameter)
-    return {"omega0": omega0,
-            "retention": sync_retention(t, result.ring_speed, omega0, after=SKIP),
-            "locked": float(np.mean(mean >= (1 - SYNC_TOLERANCE) * omega0)),
-            "above_band": float(np.mean(above)),
-            "net_power": net, "mean_power": mean_power, "power_cov": coefficient_of_variation(power[keep]),
-            "mean_cc": float(np.mean(result.coupling_cc[keep])),
-            "tilt_rms": float(np.sqrt(np.var(result.positions[keep, 0]) + np.var(result.positions[keep, 1]))),
-            "valid": motion.valid, "problems": "; ".join(motion.problems())}
+    out.update(tilt_rms=float(np.sqrt(np.var(result.positions[keep, 0]) + np.var(result.positions[keep, 1]))),
+               valid=motion.valid, problems="; ".join(motion.problems()))
+    return out
 
 
 # ---- hindsight -------------------------------------------------------------------------------------------
