@@ -8,9 +8,11 @@ sweep runs them (``jobs.sweep.plan`` and ``execute`` with an empty cache in a te
 one run, ``--repeat`` rounds interleaved (loop, 1 worker, 2 workers, loop, ...): a plain loop in this process
 (``run_cell``/``hindsight_best_constant``, no Dask), a LocalCluster of 1 worker, one of 2 workers. Each
 worker (and the loop) first runs one short cell so that imports, the model build and the compiled kernel are
-not timed; the cluster's start-up is reported apart. Ratios use the best round of each (a shared machine's
-load only ever slows a round down); the medians are reported too. The full sweep's time is extrapolated from
-the best 2-worker round by the number of seas (every sea has the same mix of strategies).
+not timed; the cluster's start-up is reported apart. Each round also times one law cell alone and two copies of
+it at once in plain processes: the machine's own ceiling for the speed-up, whatever Dask does. Ratios use the
+best round of each (a shared machine's load only ever slows a round down); the medians are reported too. The
+full sweep's time is extrapolated from the best 2-worker round by the number of seas (every sea has the same
+mix of strategies).
 Prints one JSON line, then a table. Run it on a quiet machine.
 """
 
@@ -72,6 +74,30 @@ def plain_loop(cells) -> float:
     return time.perf_counter() - t0
 
 
+def _warm(cell) -> None:
+    run_cell(cell)
+
+
+def _timed(cell) -> float:
+    t0 = time.perf_counter()
+    run_cell(cell)
+    return time.perf_counter() - t0
+
+
+def machine_run(cells, copies: int) -> float:
+    """The wall time of ``copies`` copies of the set's first law cell, at once, in as many plain processes
+    (no Dask; each process warmed first): one copy alone against two at once is the machine's own ceiling for
+    the 1 → 2 worker speed-up (two busy cores share caches, memory bandwidth and the host's clock)."""
+    import multiprocessing
+
+    law = next(c for c in cells if c.strategy == "law")
+    with multiprocessing.get_context("spawn").Pool(copies, initializer=_warm, initargs=(warm_cell(cells),)) as pool:
+        pool.map(_warm, [warm_cell(cells)] * copies, chunksize=1)  # every process is warm before the clock starts
+        t0 = time.perf_counter()
+        pool.map(_timed, [law] * copies, chunksize=1)
+        return time.perf_counter() - t0
+
+
 def dask_run(cells, workers: int) -> tuple[float, float]:
     t0 = time.perf_counter()
     client = start_client(None, workers)
@@ -103,7 +129,7 @@ def main(argv=None) -> int:
     if args.quick:
         args.seas, args.duration, args.repeat = 1, 25.0, 1
     cells, config = bench_cells(args.seas, args.duration)
-    rounds = {"plain": [], "one": [], "two": []}
+    rounds = {"plain": [], "one": [], "two": [], "law_alone": [], "law_pair": []}
     startup1 = startup2 = 0.0
     for _ in range(args.repeat):
         rounds["plain"].append(plain_loop(cells))
@@ -111,7 +137,10 @@ def main(argv=None) -> int:
         rounds["one"].append(t)
         t, startup2 = dask_run(cells, 2)
         rounds["two"].append(t)
+        rounds["law_alone"].append(machine_run(cells, 1))
+        rounds["law_pair"].append(machine_run(cells, 2))
     plain, one, two = (min(rounds[k]) for k in ("plain", "one", "two"))
+    ceiling = 2.0 * min(rounds["law_alone"]) / min(rounds["law_pair"])
     n = len(cells)
     full_seas = FULL["seas"] * FULL["seeds"]
     report = {
@@ -119,6 +148,7 @@ def main(argv=None) -> int:
         "plain_loop_s": plain, "dask_1_worker_s": one, "dask_2_workers_s": two,
         "cells_per_s_plain": n / plain, "cells_per_s_1_worker": n / one, "cells_per_s_2_workers": n / two,
         "speedup_1_to_2": one / two, "dask_overhead": one / plain - 1.0,
+        "machine_ceiling_1_to_2": ceiling, "speedup_of_ceiling": one / two / ceiling,
         "rounds_s": rounds, "median_s": {k: float(np.median(v)) for k, v in rounds.items()},
         "cluster_startup_s": [startup1, startup2],
         "full_sweep": {**FULL, "cells": full_seas * FULL["strategies"],
@@ -137,6 +167,9 @@ def main(argv=None) -> int:
         print(f"{label:28s}{best:10.1f}{n / best:10.3f}{report['median_s'][key]:10.1f}")
     print(f"speed-up 1 -> 2 workers: {one / two:.2f}x; "
           f"Dask overhead over the loop: {100 * report['dask_overhead']:+.1f} %")
+    print(f"the machine's ceiling (one law cell alone {min(rounds['law_alone']):.1f} s, two at once in plain "
+          f"processes {min(rounds['law_pair']):.1f} s): {ceiling:.2f}x; Dask reaches "
+          f"{100 * report['speedup_of_ceiling']:.0f} % of it")
     print(f"cluster start-up: {startup1:.1f} s (1 worker), {startup2:.1f} s (2 workers)")
     print(f"full sweep (10 x 10 x 3 seeds x 8 strategies x 600 s, {f['cells']} cells): "
           f"{f['extrapolated_s'] / 60:.0f} min on 2 workers (extrapolated from {f['from']})")
