@@ -16,6 +16,10 @@ os.environ.setdefault("PYTHONUNBUFFERED", "1")
 os.environ.setdefault("FASTRTPS_DEFAULT_PROFILES_FILE",
                       str(Path(__file__).resolve().parent.parent / "config" / "fastdds_profiles.xml"))
 
+# A node's teardown that is still running half-way to its deadline writes its native stacks (gdb, if installed)
+# to its log: where in the middleware a rare hang sits (io/node_support.py).
+os.environ.setdefault("GYROPTO_TEARDOWN_GDB", "1")
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 

@@ -25,8 +25,9 @@ NODES = ("wave_node", "sim_node", "controller_node")
 
 
 class Watcher:
-    """Everything both loops publish, from outside: joint_states (arrival time, stamp) and commands per rig,
-    anything on the default namespace's topics or on the global /clock, the diagnostics status names."""
+    """Everything both loops publish, from outside: joint_states (arrival time, stamp, publication time) and
+    commands per rig, anything on the default namespace's topics or on the global /clock, the diagnostics status
+    names."""
 
     def __init__(self, context):
         from diagnostic_msgs.msg import DiagnosticArray
@@ -50,7 +51,7 @@ class Watcher:
         deep = contract.profile(contract.Qos(20000))
         for rig in RIGS:
             self.node.create_subscription(JointState, contract.resolve(contract.JOINT_STATES, rig),
-                                          lambda m, rig=rig: self._add(self.joint_states[rig], m), deep)
+                                          lambda m, info, rig=rig: self._add(self.joint_states[rig], m, info), deep)
             self.node.create_subscription(Float64, contract.resolve(contract.CC_COMMAND, rig),
                                           lambda m, rig=rig: self._add(self.commands[rig], None), deep)
         for topic, msg_type in ((contract.absolute(contract.JOINT_STATES), JointState),
@@ -60,10 +61,13 @@ class Watcher:
         self.node.create_subscription(DiagnosticArray, contract.DIAGNOSTICS, self._on_diagnostics,
                                       contract.DIAGNOSTICS_QOS)
 
-    def _add(self, rows, msg):
+    def _add(self, rows, msg, info=None):
+        # the publication time (the DDS source timestamp) says when the simulator sent it; the arrival, when this
+        # test's own process, starved on a loaded machine, got round to taking it
         stamp = stamp_seconds(msg.header.stamp) if msg is not None else None
+        published = info["source_timestamp"] * 1e-9 if info is not None else None
         with self.lock:
-            rows.append((time.monotonic(), stamp))
+            rows.append((time.monotonic(), stamp, published))
 
     def _on_diagnostics(self, msg):
         with self.lock:
@@ -79,13 +83,14 @@ class Watcher:
             return np.array([r for r in rows if r[0] >= t0], dtype=float)
 
 
-def pace(arrival: np.ndarray, stamp: np.ndarray, points: int = 80) -> float:
-    """Sim seconds per wall second: the Theil-Sen slope (median of pairwise slopes) of stamp against arrival
-    over ``points`` evenly spaced samples. A stall of the machine (up to ~100 ms, then a burst that catches up)
-    moves a few points off the line; the median ignores them where a fit or the two ends would not."""
-    idx = np.unique(np.linspace(0, len(arrival) - 1, points).astype(int))
+def pace(published: np.ndarray, stamp: np.ndarray, points: int = 80) -> float:
+    """Sim seconds per wall second: the Theil-Sen slope (median of pairwise slopes) of stamp against the
+    publication time over ``points`` evenly spaced samples. A stall of the machine (up to ~100 ms, then a burst
+    that catches up) moves a few points off the line; the median ignores them where a fit or the two ends would
+    not."""
+    idx = np.unique(np.linspace(0, len(published) - 1, points).astype(int))
     i, j = np.triu_indices(len(idx), k=1)
-    dt = arrival[idx][j] - arrival[idx][i]
+    dt = published[idx][j] - published[idx][i]
     ok = dt > 0.2  # pairs far enough apart in wall time that a burst does not decide the slope
     return float(np.median((stamp[idx][j] - stamp[idx][i])[ok] / dt[ok]))
 
@@ -143,7 +148,7 @@ def test_two_namespaced_loops_side_by_side(ros_context, tmp_path):
     for rig, overrides in RIGS.items():
         rate = overrides["sim_node"]["control_rate"]
         js = watcher.since(watcher.joint_states[rig], t0)
-        arrival, stamp = js[:, 0], js[:, 1]
+        stamp, published = js[:, 1], js[:, 2]
         # its own grid: one joint_states per control period of sim time, none lost, none from elsewhere
         # (a loaded test process may miss a few of a catch-up burst: what arrives is on the grid, in order)
         steps = np.diff(stamp)
@@ -155,7 +160,7 @@ def test_two_namespaced_loops_side_by_side(ros_context, tmp_path):
         # would command at twice its rate or more
         commands = len(watcher.since(watcher.commands[rig], t0))
         assert 0.8 * len(js) <= commands <= 1.05 * len(js) + 5, (rig, commands, len(js))
-        rates[rig] = pace(arrival, stamp)
+        rates[rig] = pace(published, stamp)
     # rig2 is paced by the wall clock: one sim second per wall second, 100 joint_states a second
     assert rates["rig2"] == pytest.approx(1.0, abs=0.1), rates
     # rig1 runs as fast as its loop answers (lockstep), with its own clock: at 200 Hz on its own 5 ms grid

@@ -1,6 +1,8 @@
 """run_node's exit is bounded: a teardown that hangs after the node's close (destroying the node, shutting
 the context down) ends in every thread's stack on stderr and exit code 1, not in a process that never exits."""
 
+import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -34,22 +36,41 @@ sys.exit(node_support.run_node(Hangs))
 """
 
 
-def test_a_hanging_teardown_ends_in_the_stacks_and_exit_1(tmp_path):
+def hang_and_interrupt(tmp_path, env=None):
+    """Start the hanging node, SIGINT it once it is ready: (exit code, seconds from the signal, its log)."""
     log = tmp_path / "hangs.log"
     with open(log, "wb") as out:
         proc = subprocess.Popen([sys.executable, "-c", HANGING], stdout=out, stderr=subprocess.STDOUT,
-                                start_new_session=True)
+                                start_new_session=True, env=env)
     try:
         assert wait_until(lambda: "ready" in log.read_text(), 30.0, proc=proc), log.read_text()
         t0 = time.monotonic()
         proc.send_signal(signal.SIGINT)
         code = proc.wait(timeout=30.0)
-        seconds = time.monotonic() - t0
+        return code, time.monotonic() - t0, log.read_text()
     finally:
         if proc.poll() is None:
             proc.kill()
-    text = log.read_text()
+
+
+@pytest.mark.skipif(shutil.which("gdb") is None, reason="gdb is not installed")
+def test_with_gdb_asked_for_a_hanging_teardown_also_writes_the_native_stacks(tmp_path):
+    from gyropto_ros.io import node_support
+
+    code, seconds, text = hang_and_interrupt(tmp_path, {**os.environ, node_support.TEARDOWN_GDB: "1"})
+    assert code == 1, (code, text)
+    assert "[teardown] still running after 0.5 s: native stacks (gdb)" in text, text
+    assert "Thread 1 " in text and "#0 " in text, text  # gdb's backtrace of every thread
+    assert "Timeout (0:00:01)!" in text and "in destroy_node" in text, text  # and faulthandler's, as without
+
+
+def test_a_hanging_teardown_ends_in_the_stacks_and_exit_1(tmp_path):
+    from gyropto_ros.io import node_support
+
+    env = {k: v for k, v in os.environ.items() if k != node_support.TEARDOWN_GDB}
+    code, seconds, text = hang_and_interrupt(tmp_path, env)
     assert "closed: SIGINT" in text, text  # the close ran first (the controller's safe c_c)
     assert code == 1, (code, text)
     assert 1.0 <= seconds < 20.0, seconds  # the deadline, not the 60 s sleep
     assert "Timeout (0:00:01)!" in text and "in destroy_node" in text, text  # faulthandler's dump, with the frame
+    assert "native stacks" not in text, text  # gdb only when asked for

@@ -6,6 +6,10 @@ from __future__ import annotations
 import faulthandler
 import math
 import os
+import shlex
+import shutil
+import signal
+import subprocess
 import sys
 import traceback
 from pathlib import Path
@@ -84,6 +88,7 @@ def run_node(factory: Callable[[], Node], args=None, spin: Callable[[Node, StopR
         # and the context must not keep the process alive: past EXIT_DEADLINE, faulthandler writes every
         # thread's stack to stderr and exits 1.
         faulthandler.dump_traceback_later(EXIT_DEADLINE, exit=True)
+        native = _native_stacks_later(0.5 * EXIT_DEADLINE)
         try:
             if node is not None:
                 node.destroy_node()
@@ -92,7 +97,49 @@ def run_node(factory: Callable[[], Node], args=None, spin: Callable[[Node, StopR
                 rclpy.shutdown()
         finally:
             faulthandler.cancel_dump_traceback_later()
+            _cancel(native)
     return code
+
+
+TEARDOWN_GDB = "GYROPTO_TEARDOWN_GDB"  # set (to anything) and gdb installed: native stacks of a slow teardown
+
+
+def _native_stacks_later(after: float):
+    """With ``$GYROPTO_TEARDOWN_GDB`` set and gdb on the PATH, a shell that, ``after`` seconds from now, attaches
+    gdb to this process and writes every thread's native stack to its stderr (faulthandler's dump has only the
+    Python frames: a hang inside the middleware shows as the one Python call that entered it). None otherwise.
+    A development aid for the tests and the exit drill: off unless asked for."""
+    gdb = shutil.which("gdb") if os.environ.get(TEARDOWN_GDB) else None
+    if gdb is None:
+        return None
+    script = (f"sleep {after:.3f}; echo '[teardown] still running after {after:g} s: native stacks (gdb)' >&2; "
+              f"exec {shlex.quote(gdb)} -p {os.getpid()} -batch -nx -ex 'thread apply all bt' </dev/null >&2")
+    try:
+        return subprocess.Popen(["/bin/sh", "-c", script], stdout=sys.stderr.fileno(), stderr=sys.stderr.fileno(),
+                                start_new_session=True)
+    except OSError:
+        return None
+
+
+def _cancel(proc) -> None:
+    """Stop the shell of ``_native_stacks_later`` (and its sleep) if gdb has not started yet; let a running gdb
+    finish its dump."""
+    if proc is None or proc.poll() is not None:
+        return
+    try:
+        with open(f"/proc/{proc.pid}/comm") as f:
+            running_gdb = f.read().strip() == "gdb"
+    except OSError:
+        running_gdb = False
+    if not running_gdb:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except OSError:
+            pass
+    try:
+        proc.wait(timeout=10.0 if running_gdb else 1.0)
+    except subprocess.TimeoutExpired:
+        pass
 
 
 def log_at(logger, level: str, text: str) -> None:
