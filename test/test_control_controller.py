@@ -88,7 +88,8 @@ def test_watchdog_commands_safe_cc_after_timeout_exact_to_one_sample():
 
 
 def test_measurements_resuming_after_stale_ramp_from_the_safe_cc():
-    c = CONFIG.replace(coupling_cc_nominal=0.1, law_deficit_gain=0.0, law_speed_exponent=0.0)
+    c = CONFIG.replace(coupling_cc_nominal=0.1, law_deficit_gain=0.0, law_speed_exponent=0.0,
+                       law_margin_exponent=0.0)  # target = nominal
     ctrl = Controller(c)
     out = feed(ctrl, 4000)  # 20 s: the rate limit has brought the command to nominal
     assert out.coupling_cc == pytest.approx(0.1, abs=c.law_deadband + 1e-9)

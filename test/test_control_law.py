@@ -178,7 +178,7 @@ def test_the_lock_utilisation_factor_stiffens_with_margin_and_softens_near_the_f
     """d ln(factor)/dt = gain · (reference − utilisation peak): below the reference the target grows, above it
     shrinks, at the integrated rate."""
     cfg = BASE.replace(law_deficit_gain=0.0, coupling_cc_nominal=0.02, law_deadband=0.0, coupling_cc_max=1.0,
-                       law_utilisation_gain=0.02, law_utilisation_reference=0.85)
+                       law_utilisation_gain=0.02, law_utilisation_reference=0.85, law_margin_exponent=0.0)
     law = CouplingLaw(cfg)
     _, t = run_lock(law, -math.asin(utilisation), cfg.law_tilt_time + 10.0)  # the statistics fill up
     assert law.utilisation(-70.0) == pytest.approx(utilisation, abs=0.03)  # the exponential filters leave a ripple
@@ -192,13 +192,15 @@ def test_the_lock_utilisation_factor_stiffens_with_margin_and_softens_near_the_f
 
 def test_the_lock_utilisation_factor_is_bounded_and_off_costs_nothing():
     cfg = BASE.replace(law_deficit_gain=0.0, coupling_cc_nominal=0.02, law_deadband=0.0, coupling_cc_max=1.0,
-                       law_utilisation_gain=1.0, law_utilisation_factor_min=0.5, law_utilisation_factor_max=2.0)
+                       law_utilisation_gain=1.0, law_utilisation_factor_min=0.5, law_utilisation_factor_max=2.0,
+                       law_margin_exponent=0.0)
     law = CouplingLaw(cfg)
     run_lock(law, -math.asin(0.2), 40.0)
     assert law.state.utilisation_factor == 2.0
     run_lock(law, -math.asin(0.999), 40.0, t0=40.0)
     assert law.state.utilisation_factor == 0.5
-    off = CouplingLaw(BASE.replace(law_deficit_gain=0.0, law_deadband=0.0))  # the configured default: gain 0
+    # utilisation gain 0 (the configured default) and no margin factor: no float statistics kept at all
+    off = CouplingLaw(BASE.replace(law_deficit_gain=0.0, law_deadband=0.0, law_margin_exponent=0.0))
     out, _ = run_lock(off, -math.asin(0.2), 20.0)
     assert off.state.lock_phasor == (0.0, 0.0) and off.state.tilt_stamp is None
     assert out == pytest.approx(BASE.coupling_cc_nominal)
