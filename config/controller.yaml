@@ -29,7 +29,8 @@
     law_deadband: 0.002              # [N m s] play (hysteresis) half-width
     law_min_speed: 10.0              # [rad/s] below this flywheel speed: safe c_c
     law_slip_std_max: 1.0            # [rad/s] the law acts only on estimates this good
-    law_margin_reference: 26.0       # [s] lock margin Jp·Φ/ĉ_g at which the margin factor is 1 (tuning seas: median 23 s)
+    law_margin_reference: 26.0       # [s] PLACEHOLDER lock margin Jp·Φ/ĉ_g at which the margin factor is 1 (tuned on the
+                                     #     placeholder Jp, c_g: median 23 s on the tuning seas; re-measure on a rig)
     law_margin_exponent: 2.0         # nominal also scales as (lock margin / reference) ** exponent (0 = off)
     law_tilt_time: 10.0              # [s] time constant of the float-tilt statistics
     law_utilisation_gain: 0.0        # [1/s] lock-utilisation factor: d ln(factor)/dt = gain · (reference − peak); 0 = off
