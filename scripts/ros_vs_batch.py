@@ -49,6 +49,7 @@ def ros_metrics(bag: Path, model, omega0: float) -> dict:
     """The protocol's figures (``evaluate.spin_metrics``) from a run's bag: sim/truth (true joint velocities),
     generator/power, the applied c_c (the coupling entry of joint_states, at the truth's stamps)."""
     from gyropto_ros.io import bags, contract
+    from gyropto_ros.io.convert import stamp_seconds
     from gyropto_ros.jobs.evaluate import spin_metrics, stored_energy
 
     topics = {k: contract.absolute(v) for k, v in (("truth", contract.SIM_TRUTH),
@@ -57,7 +58,7 @@ def ros_metrics(bag: Path, model, omega0: float) -> dict:
     data = bags.read_topics(bag, list(topics.values()))
 
     def stamps(messages):
-        return np.array([m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in messages])
+        return np.array([stamp_seconds(m.header.stamp) for _, m in messages])
 
     truth, joints = data[topics["truth"]], data[topics["joints"]]
     t = stamps(truth)
