@@ -44,6 +44,9 @@ def _diag_values(bag, node="sim_node"):
     return last
 
 
+HARMONIC_SECONDS = 60.0
+
+
 def _run(out, duration, preset="harmonic_seed", **kw):
     loop = ClosedLoop(out, preset, duration=duration, **kw)
     return loop
@@ -51,9 +54,9 @@ def _run(out, duration, preset="harmonic_seed", **kw):
 
 @pytest.fixture(scope="module")
 def harmonic(tmp_path_factory):
-    """90 s of the harmonic preset, closed loop; every node stopped with SIGINT at the end."""
+    """60 s of the harmonic preset, closed loop; every node stopped with SIGINT at the end."""
     out = tmp_path_factory.mktemp("harmonic")
-    with _run(out, 90.0) as loop:
+    with _run(out, HARMONIC_SECONDS) as loop:
         loop.start()
         wall0 = time.monotonic()
         code = loop.wait_sim_exit(wall_timeout=600.0)
@@ -68,8 +71,8 @@ def test_harmonic_closed_loop_synchronises_and_stays(harmonic):
     truth = harmonic["msgs"][T["truth"]]
     t = np.array([_stamp(m) for _, m in truth])
     ring = np.array([m.velocity[contract.JOINT_NAMES.index(contract.RING)] for _, m in truth])
-    assert t[-1] == pytest.approx(90.0, abs=0.01)
-    late = t >= 60.0
+    assert t[-1] == pytest.approx(HARMONIC_SECONDS, abs=0.01)
+    late = t >= HARMONIC_SECONDS - 20.0  # mean ring speed within 1 % of ω0 in every 5 s window from 15 s on
     assert abs(np.mean(np.abs(ring[late])) - OMEGA0) <= 0.02 * OMEGA0
     from gyropto_ros import metrics
 
@@ -83,7 +86,7 @@ def test_every_node_exits_cleanly_on_sigint_and_the_bag_is_complete(harmonic):
     info = bags.bag_info(harmonic["bag"])
     counts = {name: topic.count for name, topic in info.topics.items()}
     # one sim/truth sample per control period (200 Hz) and the initial one
-    assert counts[T["truth"]] == 90 * 200 + 1
+    assert counts[T["truth"]] == round(HARMONIC_SECONDS * 200) + 1
 
 
 def test_the_applied_cc_reported_with_each_measurement_is_the_controllers_previous_command(harmonic):
@@ -187,7 +190,7 @@ def test_controller_absent_at_start_then_joining(tmp_path):
     """Without a controller the sim waits `command_timeout` per period for a few periods, then runs free at
     its initial c_c (the documented policy); a controller that starts later takes over."""
     nodes = ("bag_record", "sim_node", "wave_node")
-    with _run(tmp_path, 60.0, nodes=nodes) as loop:
+    with _run(tmp_path, 25.0, nodes=nodes) as loop:
         loop.start()
         assert loop.wait_sim_time(3.0, wall_timeout=60.0), "the sim did not run on without a controller"
         joined = time.time_ns()

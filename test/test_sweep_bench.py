@@ -27,6 +27,9 @@ def test_bench_sweep_smoke_run_reports_rates_speedup_overhead_and_the_full_sweep
     assert full["cells"] == 2400 and "2-worker round" in full["from"]
     assert report["plain_loop_s"] == min(report["rounds_s"]["plain"])
     assert full["extrapolated_s"] == pytest.approx(report["dask_2_workers_s"] * 300 * 600 / 25.0)
+    # The smoke run's law cell lasts a fraction of a second, so its ceiling is noise (2.59 seen on a loaded
+    # machine): only its definition is checked here, its value belongs to the full benchmark.
     ceiling = 2 * min(report["rounds_s"]["law_alone"]) / min(report["rounds_s"]["law_pair"])
-    assert report["machine_ceiling_1_to_2"] == ceiling and 0 < ceiling <= 2.5
+    assert report["machine_ceiling_1_to_2"] == ceiling
+    assert report["speedup_of_ceiling"] == report["speedup_1_to_2"] / ceiling
     assert "speed-up 1 -> 2 workers" in out and "full sweep" in out and "the machine's ceiling" in out
