@@ -1,6 +1,6 @@
 """Every way controller_node can stop leaves the coupling at the safe c_c, delivered: SIGINT, SIGTERM, a launch
 going down (SIGINT, then SIGTERM while it is still closing), a lifecycle shutdown, an exception in a callback,
-and a lifecycle deactivate. Counted from another process (this one): 20 of 20 per kind, each after the law
+and a lifecycle deactivate. Counted from another process (this one): 10 of 10 per kind, each after the law
 had moved the command away from the safe value. Ten controllers at a time, each in its own namespace."""
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 SAFE = load_controller_config().coupling_cc_safe
 MOVED = SAFE - 0.004  # the law has acted: the command is this far below the safe value
-EXITS = 20
+EXITS = 10  # one wave; the 300-exit drill (scripts/exit_drill.py) and the flake hunt give the statistics
 WAVE = 10  # controllers started together
 RATE = 100.0  # [Hz] joint_states per controller
 # the controller run by `python -c`, so that a callback can be made to raise (after the law moved)
@@ -125,7 +125,7 @@ def call_shutdown(node, ns):
 
 @pytest.mark.parametrize("kind", ["SIGINT", "SIGTERM", "launch going down", "lifecycle shutdown",
                                   "exception in a callback"])
-def test_every_exit_delivers_the_safe_cc_20_of_20(kind, ros_context, tmp_path):
+def test_every_exit_delivers_the_safe_cc_10_of_10(kind, ros_context, tmp_path):
     delivered, problems = 0, []
     for wave in range(EXITS // WAVE):
         namespaces = [f"exit_{wave}_{i}" for i in range(WAVE)]
@@ -197,7 +197,7 @@ def test_every_exit_delivers_the_safe_cc_20_of_20(kind, ros_context, tmp_path):
     assert delivered == EXITS and not problems, (delivered, problems[:3])
 
 
-def test_a_deactivate_delivers_the_safe_cc_20_of_20_and_activate_resumes(ros_context, tmp_path):
+def test_a_deactivate_delivers_the_safe_cc_10_of_10_and_activate_resumes(ros_context, tmp_path):
     from lifecycle_msgs.msg import Transition
     from lifecycle_msgs.srv import ChangeState
 
