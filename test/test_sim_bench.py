@@ -20,7 +20,11 @@ def test_bench_sim_smoke_reports_ping_pong_lockstep_and_real_time_figures():
     assert pp["round_trips"] == 500 and pp["rate_hz"] > 50
     # every period published; under load a best-effort joint_states may be lost now and then (one timeout each)
     assert 195 <= lock["samples"] <= 201 and lock["command_timeouts"] <= 2
-    assert lock["real_time_factor"] > 0.2 and 0 < lock["fraction_of_ping_pong"] < 1.5
+    # the ping-pong and the lockstep run are measured one after the other: under load the ping-pong can be
+    # starved alone (404 round trips/s against 758 lockstep periods/s, a fraction of 1.88, under two busy
+    # loops), so the fraction is only checked for its definition
+    assert lock["real_time_factor"] > 0.2
+    assert lock["fraction_of_ping_pong"] == pytest.approx(lock["periods_per_s"] / pp["rate_hz"], rel=1e-9)
     assert 390 <= rt["samples"] <= 401 and 0.8 < rt["real_time_factor"] < 1.05  # paced by the wall clock
     # pacing figures: a period is missed when its publication is more than one period (5 ms) late
     assert 0.0 <= rt["lateness_p99_ms"] <= rt["lateness_max_ms"] < 1e3 * rt["duration"]
