@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from typing import Callable
 
 from diagnostic_msgs.msg import DiagnosticArray
@@ -51,20 +52,24 @@ class WaveFeeder(Node):
 
 class Responder(Node):
     """Answers each joint_states with one cc_command ``command(stamp)`` (the controller's pairing); no reply
-    when ``command`` returns None (a dead controller)."""
+    when ``command`` returns None (a dead controller). ``sent``: (stamp answered [s], value, wall clock time of
+    the publication [s]) of every reply."""
 
     def __init__(self, context, command: Callable[[float], float] = lambda t: 0.052):
         super().__init__("test_responder", namespace=contract.NAMESPACE, context=context)
         self.command = command
         self.replies = 0
+        self.sent: list[tuple[float, float, float]] = []
         self._pub = self.create_publisher(Float64, contract.CC_COMMAND, contract.COMMAND)
         self.create_subscription(JointState, contract.JOINT_STATES, self._on_joint_states,
                                  contract.MEASUREMENT_SUBSCRIBE)
 
     def _on_joint_states(self, msg: JointState) -> None:
-        value = self.command(stamp_seconds(msg.header.stamp))
+        stamp = stamp_seconds(msg.header.stamp)
+        value = self.command(stamp)
         if value is None:
             return
+        self.sent.append((stamp, float(value), time.time()))
         self._pub.publish(Float64(data=float(value)))
         self.replies += 1
 
@@ -72,19 +77,21 @@ class Responder(Node):
 class Recorder(Node):
     """Keeps what the simulator publishes: (stamp, positions, velocities, efforts) of joint_states and
     sim/truth (the coupling entry's effort is the applied c_c), the last diagnostics values (dict), /clock
-    stamps."""
+    stamps; ``truth_published``: when the sim published each sim/truth row (the DDS source timestamp, wall
+    clock [s]: not when this process, perhaps starved, took it)."""
 
     def __init__(self, context):
         super().__init__("test_recorder", namespace=contract.NAMESPACE, context=context)
         self.joint_states: list[tuple] = []
         self.truth: list[tuple] = []
+        self.truth_published: list[float] = []
         self.power: list[float] = []
         self.diagnostics: list[tuple[int, str, dict]] = []
         self.clock: list[float] = []
         reliable = contract.MEASUREMENT_PUBLISH  # reliable: nothing lost between two local processes
         self.create_subscription(JointState, contract.JOINT_STATES, lambda m: self.joint_states.append(_row(m)),
                                  reliable)
-        self.create_subscription(JointState, contract.SIM_TRUTH, lambda m: self.truth.append(_row(m)), reliable)
+        self.create_subscription(JointState, contract.SIM_TRUTH, self._on_truth, reliable)
         self.create_subscription(Float64, contract.GENERATOR_POWER, lambda m: self.power.append(m.data), reliable)
         self.create_subscription(Clock, contract.CLOCK, lambda m: self.clock.append(stamp_seconds(m.clock)),
                                  contract.CLOCK_QOS)
@@ -96,6 +103,10 @@ class Recorder(Node):
         """The c_c applied over the period ending at each joint_states stamp (its ``coupling`` entry)."""
         i = len(contract.JOINT_NAMES)  # the coupling entry follows the five joints
         return [row[3][i] for row in self.joint_states]
+
+    def _on_truth(self, msg: JointState, info) -> None:
+        self.truth.append(_row(msg))
+        self.truth_published.append(info["source_timestamp"] * 1e-9)
 
     def _on_diagnostics(self, msg: DiagnosticArray) -> None:
         for s in msg.status:

@@ -215,7 +215,14 @@ def test_real_time_mode_paces_sim_time_by_the_wall_clock_and_applies_commands_as
     cc = np.array([s[3][3] for s in truth])[ok] / slip[ok]
     t = stamps[ok]
     switch = t[np.argmax(np.isclose(cc, 0.15, rtol=1e-6))]
-    assert 1.0 < switch <= 1.2  # the reply to t = 1.0 s is applied when it arrives (zero-order hold)
+    # The first 0.15 is applied when it arrives (zero-order hold), judged from when the responder sent it:
+    # the sim time then is the last sim/truth published before (DDS source timestamps), because a starved
+    # test process can send its reply to t = 1.0 s a quarter of a second late (seen under two busy loops).
+    sent = next(wall for stamp, value, wall in run.responder.sent if value == 0.15)
+    published = np.array(run.recorder.truth_published)
+    sim_time_at_send = stamps[published <= sent].max()
+    # (the reply to 1.0 s may leave before sim/truth of 1.0 s is published: hence 0.995)
+    assert 0.995 <= sim_time_at_send < switch <= sim_time_at_send + 0.2, (sim_time_at_send, switch)
     assert np.allclose(cc[(t > 0.1) & (t <= 1.0)], 0.05, rtol=1e-6)
     assert np.allclose(cc[t >= switch], 0.15, rtol=1e-6)
 
