@@ -184,7 +184,9 @@ def test_a_controller_that_goes_away_costs_counted_timeouts_then_free_run_until_
     def command(t):
         return None if 0.3 <= t < 0.6 - 1e-9 else 0.06  # the controller is dead from 0.3 s to 0.6 s
 
-    run = finished_run(ros_context, tmp_path, dict(duration=1.0, command_timeout=0.2,
+    # a 1 s timeout: the responder lives in this test process, which two busy loops starved for more than
+    # 0.2 s (a fourth timeout, outside the dead time); the machine's stalls are about 0.1 s
+    run = finished_run(ros_context, tmp_path, dict(duration=1.0, command_timeout=1.0,
                                                    command_timeouts_before_free_run=3), command=command)
     d = run.recorder.last_diagnostics()
     assert d["command_timeouts"] == "3" and d["free_running"] == "False"
