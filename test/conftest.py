@@ -47,9 +47,9 @@ def ros_module_context():
 
 def pytest_collection_modifyitems(config, items):
     """With pytest-xdist (``-n 2``, ``--dist loadgroup``, pytest.ini), every test that starts ROS processes runs
-    on one worker, one after another, as without xdist: two ROS tests at once would share the two cores and the
-    DDS domain. The other tests run beside them on the other worker, a module at a time (module fixtures once)."""
+    on one worker, one after another, as without xdist: two ROS tests at once would share the two cores (each
+    worker draws its own ROS_DOMAIN_ID above, which two workers could draw alike). The other tests run beside them
+    on the other worker, a module at a time (module fixtures once)."""
     for item in items:
         group = "ros" if item.get_closest_marker("ros") else item.nodeid.split("::", 1)[0]
         item.add_marker(pytest.mark.xdist_group(group))
-
