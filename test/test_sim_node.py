@@ -184,16 +184,18 @@ def test_a_controller_that_goes_away_costs_counted_timeouts_then_free_run_until_
     def command(t):
         return None if 0.3 <= t < 0.6 - 1e-9 else 0.06  # the controller is dead from 0.3 s to 0.6 s
 
-    # a 1 s timeout: the responder lives in this test process, which two busy loops starved for more than
-    # 0.2 s (a fourth timeout, outside the dead time); the machine's stalls are about 0.1 s
-    run = finished_run(ros_context, tmp_path, dict(duration=1.0, command_timeout=1.0,
-                                                   command_timeouts_before_free_run=3), command=command)
+    # The responder lives in this test process, which two busy loops can starve: a 1 s command timeout (at
+    # 0.2 s it missed one outside the dead time), and 10 s of sim time: the free run goes as fast as the sim
+    # computes, and in a 1 s run it once reached the end (0.6 → 1.0 s) before the starved responder's first
+    # answer after the dead time could end it.
+    run = finished_run(ros_context, tmp_path, dict(duration=10.0, command_timeout=1.0,
+                                                   command_timeouts_before_free_run=3), command=command, timeout=60.0)
     d = run.recorder.last_diagnostics()
     assert d["command_timeouts"] == "3" and d["free_running"] == "False"
     # free run publishes as fast as it computes: a slow reader may lose some, the sim loses nothing
-    assert d["periods"] == "200" and run.recorder.truth[-1][0] == pytest.approx(1.0)
+    assert d["periods"] == "2000" and run.recorder.truth[-1][0] == pytest.approx(10.0)
     assert d["coupling_cc_applied"] == "0.06"  # the returned controller's commands are applied again
-    assert run.wall < 15.0
+    assert run.wall < 40.0
 
 
 def test_real_time_mode_paces_sim_time_by_the_wall_clock_and_applies_commands_as_they_arrive(ros_context, tmp_path):
