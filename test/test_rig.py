@@ -175,8 +175,10 @@ def test_a_stuck_encoder_is_an_error_naming_the_joint_and_the_command_is_safe_un
 def test_a_single_glitch_is_left_out_and_is_not_a_fault(rig):
     assert not [d for d in rig.diags(5.5, 6.5) if d[1] == 2]
     assert np.all(rig.law(5.5, 6.5, 0.01) < SAFE - 0.01)
-    before = rig.diags(4.5, 5.5)[-1][3]
-    after = rig.diags(6.0, 7.0)[-1][3]
+    # /diagnostics comes once a second, stamped when the (perhaps starved) rig double takes it: windows wider
+    # than the period (a 1 s window after the glitch was once empty), before the next event at 7.0 s
+    before = rig.diags(3.5, 5.5)[-1][3]
+    after = rig.diags(5.8, 7.0)[-1][3]
     assert int(after["outliers"]) == int(before["outliers"]) + 1 and after["faults"] == before["faults"]
 
 
