@@ -81,7 +81,7 @@ class BagPlayNode(Node):
         self.handshake_timeouts = 0
         self.executor_ = SingleThreadedExecutor(context=self.context)
         self.executor_.add_node(self)
-        self.stop = None  # the process's StopRequest (set by ``spin``): SIGINT/SIGTERM end the playback
+        self.stop = None  # the process's StopRequest (set by ``spin``): SIGINT/SIGTERM/SIGHUP end the playback
         pace = "as fast as possible" if p["as_fast_as_possible"] else f"rate {p['rate']}"
         self.get_logger().info(f"playing {self.played} of {info.path} ({pace})")
 
@@ -104,7 +104,7 @@ class BagPlayNode(Node):
             self.reply_writer.close()
 
     def _spin_once(self, timeout: float) -> None:
-        """One executor turn; raises StopRequested after SIGINT/SIGTERM (at most 50 ms late)."""
+        """One executor turn; raises StopRequested after SIGINT/SIGTERM/SIGHUP (at most 50 ms late)."""
         self.executor_.spin_once(timeout_sec=min(timeout, 0.05))
         if self.stop is not None:
             self.stop.check()

@@ -129,7 +129,7 @@ class SimNode(Node):
 
     # ---- the loops -----------------------------------------------------------------------------------------
     def run(self, stop=None) -> None:
-        """The simulation, to ``duration``; SIGINT/SIGTERM (``stop``) end it between periods."""
+        """The simulation, to ``duration``; SIGINT/SIGTERM/SIGHUP (``stop``) end it between periods."""
         self._pump = subscription_pump(self, self._subscriptions, stop=stop)
         self._wait_for_first_wave()
         self.core.warm_up()

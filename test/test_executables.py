@@ -1,5 +1,6 @@
 """Each executable starts as `ros2 run` would start it, is a live node in the graph, and exits cleanly on
-SIGINT and SIGTERM: exit code 0, no traceback, and its node gone from the graph before the process ends."""
+SIGINT and SIGTERM (the controller also on SIGHUP, commanding the safe c_c on each): exit code 0, no traceback,
+and its node gone from the graph before the process ends."""
 
 import signal
 import subprocess
@@ -8,15 +9,18 @@ import time
 
 import pytest
 
-from gyropto_ros.io.processes import interrupt, start, wait_for_node, wait_until
+from gyropto_ros.io.processes import start, wait_for_node, wait_until
 
 pytestmark = pytest.mark.ros
 
 NODES = ["sim_node", "controller_node", "wave_node"]
 
 
-@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
-@pytest.mark.parametrize("name", NODES)
+# every node on SIGINT and SIGTERM; the controller also on SIGHUP (a closed terminal or ssh session)
+CASES = [(name, signame) for name in NODES for signame in ("SIGINT", "SIGTERM")] + [("controller_node", "SIGHUP")]
+
+
+@pytest.mark.parametrize(("name", "signame"), CASES)
 def test_executable_reaches_the_graph_and_exits_cleanly_on_a_signal(name, signame, ros_context, tmp_path):
     from rclpy.node import Node
 
@@ -28,11 +32,16 @@ def test_executable_reaches_the_graph_and_exits_cleanly_on_a_signal(name, signam
         assert seen, f"{name} never appeared in the ROS graph; its log:\n{log()}"
         t0 = time.monotonic()
         proc.send_signal(getattr(signal, signame))
-        code, _ = interrupt(proc, timeout=10.0)  # already signalled: interrupt only waits (and kills a hang)
+        try:  # only wait: a SIGINT sent now would be delivered first (pending signals go in number order)
+            code = proc.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            code = None
         seconds = time.monotonic() - t0
         assert code == 0, f"{name} exit code {code} after {signame}; log:\n{log()}"
         assert "Traceback" not in log() and "Fatal Python error" not in log(), log()
         assert seconds < 5.0, seconds
+        if name == "controller_node":
+            assert f"exit ({signame}): safe c_c" in log(), log()
     finally:
         if proc.poll() is None:
             proc.kill()

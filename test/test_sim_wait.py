@@ -146,7 +146,7 @@ def _send_signal_soon(signum, delay=0.2):
     return timer
 
 
-@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM", "SIGHUP"])
 def test_a_signal_wakes_a_waiting_pump_at_once_and_stops_it_between_callbacks(signame):
     import signal
 
@@ -157,9 +157,12 @@ def test_a_signal_wakes_a_waiting_pump_at_once_and_stops_it_between_callbacks(si
     from gyropto_ros.io.stop import StopRequest, StopRequested
     from gyropto_ros.io.wait import NodePump, SubscriptionPump
 
-    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}  # SIG_IGN under nohup or `cmd &`
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}  # SIG_IGN under
+    # nohup or `cmd &`
+    if before[signal.SIGHUP] == signal.SIG_IGN:
+        pytest.skip("SIGHUP is ignored in this process (nohup): the stop request rightly leaves it so")
     stop = StopRequest()
-    assert signal.getsignal(signal.SIGINT) is not before[signal.SIGINT], "the stop request took SIGINT over"
+    assert signal.getsignal(getattr(signal, signame)) is not before[getattr(signal, signame)], "taken over"
     ctx = rclpy.Context()
     rclpy.init(context=ctx)
     node = rclpy.create_node("stop_test", context=ctx)
@@ -182,6 +185,34 @@ def test_a_signal_wakes_a_waiting_pump_at_once_and_stops_it_between_callbacks(si
         node.destroy_node()
         rclpy.shutdown(context=ctx)
     assert {s: signal.getsignal(s) for s in before} == before  # restored, whatever they were
+
+
+def test_a_hangup_ignored_as_under_nohup_stays_ignored_and_the_other_signals_still_stop():
+    import os
+    import signal
+
+    from gyropto_ros.io.stop import StopRequest, StopRequested
+
+    taken = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+    before = {s: signal.getsignal(s) for s in taken}
+    signal.signal(signal.SIGHUP, signal.SIG_IGN)  # as nohup starts a process
+    try:
+        stop = StopRequest()
+        try:
+            assert signal.getsignal(signal.SIGHUP) == signal.SIG_IGN
+            assert signal.getsignal(signal.SIGTERM) == stop._on_signal
+            os.kill(os.getpid(), signal.SIGHUP)  # discarded by the kernel: the process lives on
+            assert not stop.requested
+            os.kill(os.getpid(), signal.SIGTERM)
+            assert stop.requested  # the Python-level handler ran as os.kill returned
+            with pytest.raises(StopRequested, match="SIGTERM"):
+                stop.check()
+        finally:
+            stop.close()
+        assert signal.getsignal(signal.SIGHUP) == signal.SIG_IGN
+    finally:
+        for s, handler in before.items():
+            signal.signal(s, handler)
 
 
 def test_node_pump_runs_a_queued_message_before_a_timer_due_in_the_same_wake_up():

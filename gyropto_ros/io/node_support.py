@@ -38,7 +38,7 @@ def run_node(factory: Callable[[], Node], args=None, spin: Callable[[Node, StopR
              ) -> int:
     """rclpy.init → build the node → ``spin(node, stop)`` → an orderly exit, in that order on every path.
 
-    SIGINT and SIGTERM are taken from rclpy (``io.stop.StopRequest``): they end the spin between callbacks,
+    SIGINT, SIGTERM and SIGHUP are taken from rclpy (``io.stop.StopRequest``): they end the spin between callbacks,
     then the node's ``close(reason)`` runs (the controller commands the safe c_c and waits for it to be
     acknowledged), the node is destroyed and only then the context shut down. A ConfigError while building
     the node, or malformed ROS arguments, is a refusal to start: the message goes to stderr and the exit code

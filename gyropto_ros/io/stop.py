@@ -1,4 +1,4 @@
-"""SIGINT and SIGTERM as a request to stop, handled by the node's own thread in its own order.
+"""SIGINT, SIGTERM and SIGHUP as a request to stop, handled by the node's own thread in its own order.
 
 rclpy's default handlers shut the context down from a native thread the moment a signal arrives, while the
 node's thread may be in the middle of a callback: a publication then fails ("publisher's context is
@@ -7,6 +7,10 @@ over instead (``rclpy.init(signal_handler_options=NO)``): a signal only records 
 wakes the node's rcl wait (a guard condition triggered by a relay thread that reads the signal wake-up
 pipe), so the node leaves its loop between callbacks, publishes what it must, waits for its subscribers'
 acknowledgements and destroys its entities while the context is still valid; ``rclpy.shutdown`` comes last.
+
+SIGHUP is a stop too: a terminal or an ssh session that goes away sends it to the nodes started from it, and its
+default action would end the process at once, the coupling left at the last command. A process started to
+ignore it (``nohup``) keeps ignoring it.
 """
 
 from __future__ import annotations
@@ -17,18 +21,18 @@ import threading
 
 from rclpy.executors import ExternalShutdownException
 
-SIGNALS = (signal.SIGINT, signal.SIGTERM)
+SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 _WAKE = b"\0"  # written by ``close`` to end the relay thread (no signal has number 0)
 
 
 class StopRequested(ExternalShutdownException):
-    """Raised out of a node's loop when SIGINT or SIGTERM asked it to stop."""
+    """Raised out of a node's loop when SIGINT, SIGTERM or SIGHUP asked it to stop."""
 
 
 class StopRequest:
-    """Records SIGINT/SIGTERM (from construction on, in the main thread) and wakes rcl waits on them.
+    """Records SIGINT/SIGTERM/SIGHUP (from construction on, in the main thread) and wakes rcl waits on them.
 
-    ``signal_name`` is the first signal received ("SIGINT", "SIGTERM") or None; ``guard`` (after
+    ``signal_name`` is the first signal received ("SIGINT", "SIGTERM", "SIGHUP") or None; ``guard`` (after
     ``attach(context)``) is the rclpy GuardCondition to add to a wait set; ``check()`` raises StopRequested
     once a signal came."""
 
@@ -39,7 +43,9 @@ class StopRequest:
         self._relay: threading.Thread | None = None
         self._read_fd, self._write_fd = os.pipe()
         os.set_blocking(self._write_fd, False)
-        self._previous = {s: signal.signal(s, self._on_signal) for s in SIGNALS}
+        ignored_hangup = signal.getsignal(signal.SIGHUP) == signal.SIG_IGN  # nohup: it stays ignored
+        self._previous = {s: signal.signal(s, self._on_signal) for s in SIGNALS
+                          if not (s == signal.SIGHUP and ignored_hangup)}
         self._previous_wakeup = signal.set_wakeup_fd(self._write_fd, warn_on_full_buffer=False)
 
     @property
@@ -81,7 +87,7 @@ class StopRequest:
 
     def close(self, restore: bool = True) -> None:
         """Stop the relay and destroy the guard condition (before the context shuts down). ``restore`` puts
-        the previous signal handlers back; a node's ``main`` (``restore`` False) ignores the two signals from
+        the previous signal handlers back; a node's ``main`` (``restore`` False) ignores the signals from
         here to the process's end instead: a second signal during the last teardown (a launch's SIGTERM after
         its SIGINT) then neither raises KeyboardInterrupt nor kills an exit that already did what it must
         (Python's finalization resets its own handlers to the default, never SIG_IGN)."""

@@ -10,7 +10,7 @@ wave nodes. Both make the calls the executor makes (``WaitSet``, ``add_*``, ``wa
 ``subscription_pump`` then fall back to rclpy's executor (``ExecutorPump``), slower but public.
 ``RCLPY_CHECKED`` is the rclpy release these internals were checked against (requirements.txt pins it).
 
-A ``StopRequest`` (io/stop.py) given to a pump puts its guard condition in the wait set: SIGINT or SIGTERM
+A ``StopRequest`` (io/stop.py) given to a pump puts its guard condition in the wait set: SIGINT, SIGTERM or SIGHUP
 wakes the wait at once and the pump raises ``StopRequested`` between callbacks, never inside one.
 """
 
@@ -129,7 +129,7 @@ class SubscriptionPump:
 
     def spin_once(self, timeout: float) -> int:
         """Wait up to ``timeout`` [s] for messages, run the callbacks of all that are queued; returns how
-        many. Raises StopRequested (SIGINT/SIGTERM) or ExternalShutdownException (context shut down)."""
+        many. Raises StopRequested (SIGINT/SIGTERM/SIGHUP) or ExternalShutdownException (context shut down)."""
         self._check()
         handled = 0
         if self._services is not None:
