@@ -25,7 +25,12 @@ def test_executable_reaches_the_graph_and_exits_cleanly_on_a_signal(name, signam
     from rclpy.node import Node
 
     observer = Node("observer_" + name, context=ros_context)
-    proc = start(name, log_dir=tmp_path)
+    # the node as a terminal starts it: SIGHUP at its default (a test run under nohup would pass SIG_IGN on)
+    hangup = signal.signal(signal.SIGHUP, signal.SIG_DFL)
+    try:
+        proc = start(name, log_dir=tmp_path)
+    finally:
+        signal.signal(signal.SIGHUP, hangup)
     try:
         seen = wait_for_node(observer, name, proc=proc)
         log = lambda: (tmp_path / f"{name}.log").read_text(errors="replace")  # noqa: E731

@@ -157,10 +157,9 @@ def test_a_signal_wakes_a_waiting_pump_at_once_and_stops_it_between_callbacks(si
     from gyropto_ros.io.stop import StopRequest, StopRequested
     from gyropto_ros.io.wait import NodePump, SubscriptionPump
 
+    hangup = signal.signal(signal.SIGHUP, signal.SIG_DFL)  # as a terminal starts a node (nohup would ignore it)
     before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}  # SIG_IGN under
     # nohup or `cmd &`
-    if before[signal.SIGHUP] == signal.SIG_IGN:
-        pytest.skip("SIGHUP is ignored in this process (nohup): the stop request rightly leaves it so")
     stop = StopRequest()
     assert signal.getsignal(getattr(signal, signame)) is not before[getattr(signal, signame)], "taken over"
     ctx = rclpy.Context()
@@ -184,7 +183,9 @@ def test_a_signal_wakes_a_waiting_pump_at_once_and_stops_it_between_callbacks(si
         stop.close()
         node.destroy_node()
         rclpy.shutdown(context=ctx)
-    assert {s: signal.getsignal(s) for s in before} == before  # restored, whatever they were
+        restored = {s: signal.getsignal(s) for s in before}
+        signal.signal(signal.SIGHUP, hangup)
+    assert restored == before  # restored, whatever they were
 
 
 def test_a_hangup_ignored_as_under_nohup_stays_ignored_and_the_other_signals_still_stop():
