@@ -6,11 +6,13 @@ had moved the command away from the safe value. Ten controllers at a time, each 
 from __future__ import annotations
 
 import math
+import re
 import signal
 import subprocess
 import sys
 import threading
 import time
+import warnings
 
 import pytest
 
@@ -106,6 +108,45 @@ class Feeder:
         self.node.destroy_node()
 
 
+# The one teardown hang known (docs/rig.md, "The teardown hang"): Fast DDS's participant deletion deadlocks
+# against a discovery callback in flight, after the safe c_c was acknowledged; run_node's exit deadline then dumps
+# the stacks and exits 1. Recognised by all of: the acknowledgement, the deadline's dump with the main thread
+# (printed last) inside the destruction of the rcl node or context, and, where gdb gave native stacks, a thread
+# in DomainParticipant::set_listener.
+_DEADLINE_DUMP = re.compile(r"^Timeout \(\d+:\d\d:\d\d\)!$", re.MULTILINE)
+_TEARDOWN_CALLS = ("in destroy_lifecycle_state_machine", "in destroy_node", "in shutdown", "in try_shutdown")
+
+
+def middleware_teardown_deadlock(log: str) -> bool:
+    dump = _DEADLINE_DUMP.split(log, maxsplit=1)
+    if len(dump) != 2 or not re.search(r"safe c_c \S+ N m s commanded, acknowledged by [1-9]", dump[0]):
+        return False
+    main_thread = dump[1].rsplit("\nThread 0x", 1)[-1].splitlines()
+    innermost = main_thread[1] if len(main_thread) > 1 else ""
+    if not innermost.rstrip().endswith(_TEARDOWN_CALLS):
+        return False
+    native = dump[0].split("[teardown] still running after", 1)
+    return len(native) == 1 or "DomainParticipant::set_listener" in native[1]
+
+
+def test_the_middleware_deadlock_is_told_apart_from_other_exits():
+    acked = "[INFO] [1.0] [c]: exit (SIGINT): safe c_c 0.052 N m s commanded, acknowledged by 1 subscriber(s)\n"
+    native = ("[teardown] still running after 5 s: native stacks (gdb)\nThread 1 (LWP 7):\n"
+              "#3  eprosima::fastdds::dds::DomainParticipant::set_listener(...)\n#8  rcl_node_fini ()\n")
+    dump = ("Timeout (0:00:10)!\nThread 0x00007f6f457fe6c0 (most recent call first):\n"
+            '  File "gyropto_ros/io/stop.py", line 80 in _relay_signals\n\n'
+            "Thread 0x00007f6f563ff4c0 (most recent call first):\n"
+            '  File "gyropto_ros/io/node_support.py", line 163 in destroy_lifecycle_state_machine\n'
+            '  File "gyropto_ros/io/node_support.py", line 94 in run_node\n')
+    assert middleware_teardown_deadlock(acked + native + dump)
+    assert middleware_teardown_deadlock(acked + dump)  # no gdb: the Python frames alone
+    assert not middleware_teardown_deadlock(native + dump)  # the safe c_c was not acknowledged
+    assert not middleware_teardown_deadlock(acked.replace("by 1", "by 0") + dump)
+    assert not middleware_teardown_deadlock(acked + native.replace("DomainParticipant::set_listener", "f") + dump)
+    assert not middleware_teardown_deadlock(acked + dump.replace("destroy_lifecycle_state_machine", "close"))
+    assert not middleware_teardown_deadlock(acked + native)  # no deadline dump: exit 1 for another reason
+
+
 def start_controller(ns, log, inject=""):
     args = ["--ros-args", "-r", f"__ns:=/{ns}", *ros_arguments({})[1:]]
     return subprocess.Popen([sys.executable, "-c", MAIN, inject or "plain", *args], stdout=open(log, "wb"),
@@ -126,7 +167,7 @@ def call_shutdown(node, ns):
 @pytest.mark.parametrize("kind", ["SIGINT", "SIGTERM", "launch going down", "lifecycle shutdown",
                                   "exception in a callback"])
 def test_every_exit_delivers_the_safe_cc_10_of_10(kind, ros_context, tmp_path):
-    delivered, problems = 0, []
+    delivered, problems, deadlocks = 0, [], []
     for wave in range(EXITS // WAVE):
         namespaces = [f"exit_{wave}_{i}" for i in range(WAVE)]
         feeder = Feeder(ros_context, namespaces)
@@ -187,6 +228,9 @@ def test_every_exit_delivers_the_safe_cc_10_of_10(kind, ros_context, tmp_path):
                 last = feeder.last_after(ns, t_action)
                 if last == SAFE and code == expected and "Traceback" not in log:
                     delivered += 1
+                elif last == SAFE and code == 1 and middleware_teardown_deadlock(log):
+                    delivered += 1  # safe and bounded; the exit code says the teardown failed
+                    deadlocks.append(ns)
                 else:
                     problems.append((ns, code, last, log[-800:]))
         finally:
@@ -194,6 +238,9 @@ def test_every_exit_delivers_the_safe_cc_10_of_10(kind, ros_context, tmp_path):
                 if proc.poll() is None:
                     proc.kill()
             feeder.close()
+    if deadlocks:
+        warnings.warn(f"{kind}: {len(deadlocks)} exit(s) hit the middleware's teardown deadlock after the safe c_c "
+                      f"was acknowledged (docs/rig.md): {deadlocks}", stacklevel=1)
     assert delivered == EXITS and not problems, (delivered, problems[:3])
 
 
