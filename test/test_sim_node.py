@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from sim_ros import Recorder, Responder, Spinner, WaveFeeder
 
-from gyropto_ros.io.processes import interrupt, ros_arguments, start
+from gyropto_ros.io.processes import interrupt, ros_arguments, start, wait_until
 
 pytestmark = pytest.mark.ros
 
@@ -42,6 +42,7 @@ class Run:
         self.spinner = Spinner(ctx, *nodes)
         self.log_dir = tmp_path / name
         self.proc = start("sim_node", *ros_arguments(params), log_dir=self.log_dir)
+        self.duration = params.get("duration")
         self.t0 = time.monotonic()
 
     def _matched(self) -> bool:
@@ -63,7 +64,12 @@ class Run:
             interrupt(self.proc)
             code = None
         self.wall = time.monotonic() - self.t0
-        time.sleep(0.2)  # the last diagnostics
+        if code == 0 and self.duration is not None:
+            # The sim exits once every reliable message is acknowledged, so the rest of the run is in this
+            # process's queues: a starved spinner may still be working through the backlog of a free run.
+            end = self.duration - 1e-9
+            wait_until(lambda r=self.recorder: r.truth and r.truth[-1][0] >= end
+                       and float(r.last_diagnostics().get("sim_time", "-inf")) >= end, 20.0)
         return code
 
     def close(self):
