@@ -19,6 +19,9 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
+# test_controller_exits' warning for an exit that hit the middleware's teardown deadlock (docs/rig.md): a pass,
+# counted apart so that the hunt shows how often it happens
+DEADLOCK_WARNING = "hit the middleware's teardown deadlock"
 
 
 def main(argv=None) -> int:
@@ -43,10 +46,13 @@ def main(argv=None) -> int:
             failed = [f"{c.get('classname')}::{c.get('name')}" for c in cases
                       if c.find("failure") is not None or c.find("error") is not None]
             total = int(ET.parse(xml).getroot().find("testsuite").get("tests"))
+            deadlocks = r.stdout.count(DEADLOCK_WARNING)  # pytest's warnings summary: one line per test that saw it
             runs.append({"run": i, "exit_code": r.returncode, "tests": total, "failed": failed,
-                         "seconds": round(seconds, 1), "load_average": round(os.getloadavg()[0], 2)})
+                         "seconds": round(seconds, 1), "load_average": round(os.getloadavg()[0], 2),
+                         "tests_with_teardown_deadlock": deadlocks})
             print(f"[flake_hunt] run {i + 1}/{args.runs}: {total} tests, {len(failed)} failed, {seconds:.0f} s, "
-                  f"load {os.getloadavg()[0]:.1f}" + (f": {', '.join(failed)}" if failed else ""), flush=True)
+                  f"load {os.getloadavg()[0]:.1f}" + (f": {', '.join(failed)}" if failed else "")
+                  + (f"; {deadlocks} test(s) recognised the teardown deadlock" if deadlocks else ""), flush=True)
     finally:
         for proc in loads:
             proc.kill()
