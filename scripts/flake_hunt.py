@@ -46,7 +46,8 @@ def main(argv=None) -> int:
             failed = [f"{c.get('classname')}::{c.get('name')}" for c in cases
                       if c.find("failure") is not None or c.find("error") is not None]
             total = int(ET.parse(xml).getroot().find("testsuite").get("tests"))
-            deadlocks = r.stdout.count(DEADLOCK_WARNING)  # pytest's warnings summary: one line per test that saw it
+            # pytest's warnings summary: one "UserWarning: …" line per test that saw it (then its source line)
+            deadlocks = sum("UserWarning:" in line and DEADLOCK_WARNING in line for line in r.stdout.splitlines())
             runs.append({"run": i, "exit_code": r.returncode, "tests": total, "failed": failed,
                          "seconds": round(seconds, 1), "load_average": round(os.getloadavg()[0], 2),
                          "tests_with_teardown_deadlock": deadlocks})
