@@ -167,6 +167,8 @@ def call_shutdown(node, ns):
 @pytest.mark.parametrize("kind", ["SIGINT", "SIGTERM", "launch going down", "lifecycle shutdown",
                                   "exception in a callback"])
 def test_every_exit_delivers_the_safe_cc_10_of_10(kind, ros_context, tmp_path):
+    from gyropto_ros.io.node_support import EXIT_ERROR
+
     delivered, problems, deadlocks = 0, [], []
     for wave in range(EXITS // WAVE):
         namespaces = [f"exit_{wave}_{i}" for i in range(WAVE)]
@@ -228,7 +230,7 @@ def test_every_exit_delivers_the_safe_cc_10_of_10(kind, ros_context, tmp_path):
                 last = feeder.last_after(ns, t_action)
                 if last == SAFE and code == expected and "Traceback" not in log:
                     delivered += 1
-                elif last == SAFE and code == 1 and middleware_teardown_deadlock(log):
+                elif last == SAFE and code == EXIT_ERROR and middleware_teardown_deadlock(log):
                     delivered += 1  # safe and bounded; the exit code says the teardown failed
                     deadlocks.append(ns)
                 else:

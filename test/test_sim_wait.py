@@ -154,12 +154,11 @@ def test_a_signal_wakes_a_waiting_pump_at_once_and_stops_it_between_callbacks(si
     from rclpy.qos import QoSProfile
     from std_msgs.msg import Float64
 
-    from gyropto_ros.io.stop import StopRequest, StopRequested
+    from gyropto_ros.io.stop import SIGNALS, StopRequest, StopRequested
     from gyropto_ros.io.wait import NodePump, SubscriptionPump
 
     hangup = signal.signal(signal.SIGHUP, signal.SIG_DFL)  # as a terminal starts a node (nohup would ignore it)
-    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}  # SIG_IGN under
-    # nohup or `cmd &`
+    before = {s: signal.getsignal(s) for s in SIGNALS}  # SIG_IGN under nohup or `cmd &`
     stop = StopRequest()
     assert signal.getsignal(getattr(signal, signame)) is not before[getattr(signal, signame)], "taken over"
     ctx = rclpy.Context()
@@ -192,10 +191,9 @@ def test_a_hangup_ignored_as_under_nohup_stays_ignored_and_the_other_signals_sti
     import os
     import signal
 
-    from gyropto_ros.io.stop import StopRequest, StopRequested
+    from gyropto_ros.io.stop import SIGNALS, StopRequest, StopRequested
 
-    taken = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-    before = {s: signal.getsignal(s) for s in taken}
+    before = {s: signal.getsignal(s) for s in SIGNALS}
     signal.signal(signal.SIGHUP, signal.SIG_IGN)  # as nohup starts a process
     try:
         stop = StopRequest()
