@@ -56,19 +56,36 @@ def run_filter(ts, z, ccs, config=CONFIG):
     return np.array(xs), np.array(ps), np.array(nis)
 
 
+def reference_discretisation(dt, cc):
+    """(F, Q) from scipy's expm and a quadrature of the noise integral."""
+    a = np.zeros((5, 5))
+    a[0, 1] = a[1, 2] = a[3, 4] = 1.0
+    jp = CONFIG.inertia_flywheel_polar
+    a[4, 1], a[4, 4] = cc / jp, -(cc + CONFIG.generator_cg) / jp
+    qc = np.diag([0, 0, CONFIG.spin_axis_jerk_density, 0, CONFIG.flywheel_accel_density])
+    taus = np.linspace(0, dt, 2001)
+    q_ref = np.trapezoid([scipy.linalg.expm(a * s) @ qc @ scipy.linalg.expm(a * s).T for s in taus], taus, axis=0)
+    return scipy.linalg.expm(a * dt), q_ref
+
+
 def test_discretisation_matches_scipy_expm_and_quadrature():
     est = SlipEstimator(CONFIG)
     for dt, cc in [(0.005, 0.052), (0.3, 0.2), (0.9, 0.005)]:
         f, q = est.transition(dt, cc)
-        a = np.zeros((5, 5))
-        a[0, 1] = a[1, 2] = a[3, 4] = 1.0
-        jp = CONFIG.inertia_flywheel_polar
-        a[4, 1], a[4, 4] = cc / jp, -(cc + CONFIG.generator_cg) / jp
-        qc = np.diag([0, 0, CONFIG.spin_axis_jerk_density, 0, CONFIG.flywheel_accel_density])
-        taus = np.linspace(0, dt, 2001)
-        q_ref = np.trapezoid([scipy.linalg.expm(a * s) @ qc @ scipy.linalg.expm(a * s).T for s in taus], taus, axis=0)
-        np.testing.assert_allclose(f, scipy.linalg.expm(a * dt), rtol=1e-10, atol=1e-12)
+        f_ref, q_ref = reference_discretisation(dt, cc)
+        np.testing.assert_allclose(f, f_ref, rtol=1e-10, atol=1e-12)
         np.testing.assert_allclose(q, q_ref, rtol=1e-5, atol=1e-12 * np.abs(q_ref).max())
+
+
+@pytest.mark.parametrize("dt, cc, f_error", [(0.005, 0.01234, 1e-9), (0.0051, 0.19999, 1e-9), (0.3, 0.1337, 3e-6)])
+def test_discretisation_between_grid_values_of_cc_is_interpolated_within_its_stated_error(dt, cc, f_error):
+    """Off the c_c grid, (F, Q) are interpolated: within 1e-9 of F at a sample interval, a few 1e-6 over a
+    0.3 s gap (the error grows as dt²), against an exact discretisation at that c_c."""
+    est = SlipEstimator(CONFIG)
+    f, q = est.transition(dt, cc)
+    f_ref, q_ref = reference_discretisation(dt, cc)
+    assert np.abs(f - f_ref).max() < f_error * np.abs(f_ref).max()
+    np.testing.assert_allclose(q, q_ref, rtol=1e-5, atol=1e-6 * np.abs(q_ref).max())
 
 
 def test_nees_and_nis_within_95_percent_chi2_bounds_over_monte_carlo_runs():

@@ -10,7 +10,8 @@ Process model (continuous time, the flywheel equation of docs/model.md §5 with 
                                                 ``flywheel_accel_density`` [rad²/s³]
 
 It is discretised exactly for each sample interval (Van Loan), so irregular sample times and gaps are
-just longer predictions ("predict-only through gaps"). Encoder noise: quantisation ``(2π/counts)²/12``
+just longer predictions ("predict-only through gaps"); between the c_c values of a fine grid the
+discretisation is interpolated (see ``transition``). Encoder noise: quantisation ``(2π/counts)²/12``
 plus ``encoder_noise²``. Angles: the innovation is wrapped to (−π, π], so encoders that report wrapped
 angles and encoders that count on are handled alike; this needs the motion between samples to be
 predicted to better than π (a re-initialisation is forced when the predicted angle spread exceeds
@@ -33,13 +34,13 @@ from gyropto_ros.control.config import ControllerConfig
 N_STATES = 5
 SPIN_ANGLE, SPIN_SPEED, SPIN_ACCEL, FLY_ANGLE, FLY_SPEED = range(N_STATES)
 AMBIGUOUS_ANGLE_STD = math.pi / 3  # [rad] beyond this a wrapped innovation may pick the wrong turn
-_H = np.array([[1.0, 0, 0, 0, 0], [0, 0, 0, 1.0, 0]])
-_EYE = np.eye(2 * N_STATES)
+_BOTH = slice(SPIN_ANGLE, FLY_ANGLE + 1, FLY_ANGLE - SPIN_ANGLE)  # the measured states, as a slice of x
+_SPIN_ONLY, _FLY_ONLY = slice(SPIN_ANGLE, SPIN_ANGLE + 1), slice(FLY_ANGLE, FLY_ANGLE + 1)
 _EYE5 = np.eye(N_STATES)
 _TWO_PI = 2.0 * math.pi
 DT_RESOLUTION = 1e-6  # [s] sample intervals are discretised to the microsecond (see transition)
-CC_RESOLUTION = 1e-4  # [N m s] c_c resolution of the discretisation (see transition)
-CACHE_SIZE = 1024  # recent (dt, c_c) discretisations kept
+CC_GRID = 1e-3  # [N m s] c_c spacing of the exact discretisations, linear in between (see transition)
+CACHE_SIZE = 1024  # recent (dt, c_c grid interval) discretisations kept
 ADAPTATION_STEP = 10.0  # largest (z² − 1) one sample may feed into the noise adaptation
 ADAPTATION_MAX = 1.0e4  # largest process-noise scale
 
@@ -49,22 +50,15 @@ def wrap(angle):
     return (np.asarray(angle) + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def _inv2(s: np.ndarray) -> np.ndarray:
-    """Inverse of a 2×2 matrix (the innovation covariance)."""
-    a, b, c, d = s[0, 0], s[0, 1], s[1, 0], s[1, 1]
-    det = a * d - b * c
-    return np.array([[d, -b], [-c, a]]) / det
-
-
 def _wrap1(angle: float) -> float:
     """One angle wrapped to [−π, π) [rad] (scalar fast path of ``wrap``)."""
     return (angle + math.pi) % _TWO_PI - math.pi
 
 
 def _expm(m: np.ndarray, norm: float) -> np.ndarray:
-    """exp(m) for Van Loan's 10×10 block matrix: scaling and squaring of a Taylor series whose order makes
-    the truncation < 1e-16 relative. ``norm`` bounds the dynamics block only: the noise block enters
-    exp(m) linearly, so it does not set the scaling."""
+    """exp(m) for a Van Loan block matrix: scaling and squaring of a Taylor series whose order makes the
+    truncation < 1e-16 relative. ``norm`` bounds the dynamics blocks only: the noise blocks enter exp(m)
+    linearly, so they do not set the scaling."""
     squarings = max(0, int(math.ceil(math.log2(norm / 0.25)))) if norm > 0.25 else 0
     a = m / (2.0**squarings) if squarings else m
     x = norm / (2.0**squarings)
@@ -72,9 +66,10 @@ def _expm(m: np.ndarray, norm: float) -> np.ndarray:
     while term > 1e-16 and order < 12:
         order += 1
         term *= x / order
-    out = _EYE + a / order
+    eye = np.eye(len(m))
+    out = eye + a / order
     for k in range(order - 1, 0, -1):
-        out = _EYE + (a @ out) / k
+        out = eye + (a @ out) / k
     for _ in range(squarings):
         out = out @ out
     return out
@@ -97,24 +92,26 @@ class Estimate:
 
 
 class _Kalman:
-    """State ``x`` (column), covariance ``P``, encoder noise ``R``; predict and update (Joseph form)."""
+    """State ``x`` (column), covariance ``P``, encoder noise variance ``r`` (both encoders alike); predict, and
+    update in Joseph form with the angles ``measured`` (a slice of the states: both angles, or one)."""
 
     def __init__(self):
         self.x = np.zeros((N_STATES, 1))
         self.P = np.eye(N_STATES)
-        self.R = np.eye(2)
+        self.r = 1.0
 
     def predict(self, F: np.ndarray, Q: np.ndarray) -> None:
         self.x = F @ self.x
         self.P = F @ self.P @ F.T + Q
 
-    def update(self, y: np.ndarray, s: np.ndarray, rows: slice = slice(0, 2)) -> None:
-        """Update with the innovation ``y`` of the measurement ``rows`` and its covariance ``s``."""
-        h = _H[rows]
-        gain = self.P @ h.T @ (_inv2(s) if s.shape == (2, 2) else 1.0 / s)
-        self.x = self.x + gain @ y.reshape(-1, 1)
-        joseph = _EYE5 - gain @ h
-        self.P = joseph @ self.P @ joseph.T + gain @ self.R[rows, rows] @ gain.T
+    def update(self, y: np.ndarray, s_inv: np.ndarray, measured: slice) -> None:
+        """Update with the innovation ``y`` (column) of the ``measured`` angles, ``s_inv`` the inverse of its
+        covariance. H selects states, so P Hᵀ is a column slice of P and I − K H a copy of I less K there."""
+        gain = self.P[:, measured] @ s_inv
+        self.x = self.x + gain @ y
+        joseph = _EYE5.copy()
+        joseph[:, measured] -= gain
+        self.P = joseph @ self.P @ joseph.T + self.r * (gain @ gain.T)
 
 
 class SlipEstimator:
@@ -132,8 +129,7 @@ class SlipEstimator:
         """Take new noise and rig parameters; the state is kept."""
         self.config = config
         q = 2.0 * math.pi / config.counts_per_rev
-        r = q * q / 12.0 + config.encoder_noise**2
-        self.kf.R = np.diag([r, r])
+        self.kf.r = q * q / 12.0 + config.encoder_noise**2
         self._cache = {}
         self._parts = None
 
@@ -149,17 +145,18 @@ class SlipEstimator:
     def _initialise(self, stamp: float, spin_axis: float, flywheel: float) -> None:
         c = self.config
         self.kf.x = np.array([[wrap(spin_axis)], [0.0], [0.0], [wrap(flywheel)], [0.0]])
-        r = self.kf.R[0, 0]
+        r = self.kf.r
         self.kf.P = np.diag([r, c.initial_speed_std**2, c.initial_accel_std**2, r, c.initial_speed_std**2])
         self.stamp = stamp
         self.nis = float("nan")
         self.innovation_sigma = (float("nan"), float("nan"))
         self.adaptation = (1.0, 1.0)
 
-    def _van_loan_parts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Van Loan's block matrix per unit dt, split as ``base + coupling_cc · per_cc``, with the noise block
-        of the spin axis and of the flywheel given apart (``q_spin``, ``q_fly``: the discrete Q is linear in
-        each, so the adapted densities scale them without a new matrix exponential)."""
+    def _van_loan_parts(self) -> tuple[np.ndarray, np.ndarray]:
+        """Van Loan's block matrix per unit dt, split as ``base + coupling_cc · per_cc``. Its three block rows
+        are ``[−A, Q_spin, Q_fly; 0, Aᵀ, 0; 0, 0, Aᵀ]``: one exponential gives the discrete noise of the spin
+        axis and of the flywheel apart (the discrete Q is linear in each density, so the adapted densities
+        scale them without a new exponential)."""
         c = self.config
         jp = c.inertia_flywheel_polar
         a0 = np.zeros((N_STATES, N_STATES))
@@ -167,52 +164,60 @@ class SlipEstimator:
         a0[FLY_SPEED, FLY_SPEED] = -c.generator_cg / jp
         a1 = np.zeros((N_STATES, N_STATES))
         a1[FLY_SPEED, SPIN_SPEED], a1[FLY_SPEED, FLY_SPEED] = 1.0 / jp, -1.0 / jp
-        base = np.zeros((2 * N_STATES, 2 * N_STATES))
-        base[:N_STATES, :N_STATES], base[N_STATES:, N_STATES:] = -a0, a0.T
-        per_cc = np.zeros_like(base)
-        per_cc[:N_STATES, :N_STATES], per_cc[N_STATES:, N_STATES:] = -a1, a1.T
-        q_spin, q_fly = np.zeros_like(base), np.zeros_like(base)
-        q_spin[SPIN_ACCEL, N_STATES + SPIN_ACCEL] = c.spin_axis_jerk_density
-        q_fly[FLY_SPEED, N_STATES + FLY_SPEED] = c.flywheel_accel_density
-        return base, per_cc, q_spin, q_fly
+        n = N_STATES
+        base, per_cc = np.zeros((3 * n, 3 * n)), np.zeros((3 * n, 3 * n))
+        for block, a in ((base, a0), (per_cc, a1)):
+            block[:n, :n], block[n:2 * n, n:2 * n], block[2 * n:, 2 * n:] = -a, a.T, a.T
+        base[SPIN_ACCEL, n + SPIN_ACCEL] = c.spin_axis_jerk_density
+        base[FLY_SPEED, 2 * n + FLY_SPEED] = c.flywheel_accel_density
+        return base, per_cc
 
     def transition(self, dt: float, coupling_cc: float) -> tuple[np.ndarray, np.ndarray]:
-        """Exact discretisation (F, Q) over ``dt`` [s] with the applied ``coupling_cc`` [N m s] (Van Loan), the
+        """Discretisation (F, Q) over ``dt`` [s] with the applied ``coupling_cc`` [N m s] (Van Loan), the
         process noise densities scaled by the adaptation factors ``adaptation`` (spin_axis, flywheel).
 
         ``dt`` is taken to the microsecond (``DT_RESOLUTION``; at 70 rad/s that moves a prediction by
-        < 4e-5 rad, a tenth of the encoder's quantisation noise) and ``coupling_cc`` to 1e-4 N m s
-        (``CC_RESOLUTION``; the flywheel torque then errs by < 5e-5·|slip| N m, ~1e-4 of the process noise
-        per sample) so that a fixed-rate stream — whose stamp differences wobble in the last float digits —,
-        a jittery rig and a moving c_c all hit the cache of recent (dt, c_c) pairs (``CACHE_SIZE``)."""
+        < 4e-5 rad, a tenth of the encoder's quantisation noise), so that a fixed-rate stream, whose stamp
+        differences wobble in the last float digits, and a jittery rig hit the cache of recent discretisations
+        (``CACHE_SIZE``). In ``coupling_cc``, (F, Q) are exact on a grid of ``CC_GRID`` and linear in between:
+        F and Q are smooth in c_c, so the interpolation errs by ≈ CC_GRID²/8 · |∂²F/∂c_c²| (< 1e-9 of F at
+        the placeholder Jp), far below the rounding of c_c it replaces, and a c_c that moves every sample
+        costs two products instead of matrix exponentials."""
         f, q_spin, q_fly = self._discretised(dt, coupling_cc)
         return f, self.adaptation[0] * q_spin + self.adaptation[1] * q_fly
 
-    def _discretised(self, dt: float, coupling_cc: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(F, Q of the spin-axis noise, Q of the flywheel noise) over ``dt`` at ``coupling_cc``, cached."""
+    def _discretised(self, dt: float, coupling_cc: float) -> np.ndarray:
+        """(F, Q of the spin-axis noise, Q of the flywheel noise), stacked, over ``dt`` at ``coupling_cc``."""
         steps = round(dt / DT_RESOLUTION)
-        cc_steps = round(coupling_cc / CC_RESOLUTION)
-        key = (steps, cc_steps)
+        grid = coupling_cc / CC_GRID
+        cell = math.floor(grid)
+        key = (steps, cell)
         hit = self._cache.get(key)
-        if hit is not None:
-            return hit
-        dt, coupling_cc = steps * DT_RESOLUTION, cc_steps * CC_RESOLUTION
+        if hit is None:
+            lower = self._exact(steps * DT_RESOLUTION, cell * CC_GRID)
+            hit = (lower, self._exact(steps * DT_RESOLUTION, (cell + 1) * CC_GRID) - lower)
+            if len(self._cache) >= CACHE_SIZE:
+                self._cache.pop(next(iter(self._cache)))  # the oldest entry
+            self._cache[key] = hit
+        lower, slope = hit
+        weight = grid - cell
+        return lower + weight * slope if weight > 0.0 else lower
+
+    def _exact(self, dt: float, coupling_cc: float) -> np.ndarray:
+        """(F, Q_spin, Q_fly) stacked, over ``dt`` at ``coupling_cc`` exactly: one 15×15 matrix exponential."""
         if self._parts is None:
             self._parts = self._van_loan_parts()
-        base, per_cc, q_spin, q_fly = self._parts
-        jp = self.config.inertia_flywheel_polar
-        norm = dt * max(1.0 + coupling_cc / jp, 1.0 + (coupling_cc + self.config.generator_cg) / jp)
-        dynamics = (base + coupling_cc * per_cc) * dt
-        out = []
-        for q in (q_spin, q_fly):
-            e = _expm(dynamics + q * dt, norm)
-            f = e[N_STATES:, N_STATES:].T
-            qd = f @ e[:N_STATES, N_STATES:]
-            out.append(0.5 * (qd + qd.T))
-        if len(self._cache) >= CACHE_SIZE:
-            self._cache.pop(next(iter(self._cache)))  # the oldest entry
-        self._cache[key] = (f, out[0], out[1])
-        return self._cache[key]
+        base, per_cc = self._parts
+        jp, n = self.config.inertia_flywheel_polar, N_STATES
+        norm = dt * max(1.0 + abs(coupling_cc) / jp, 1.0 + abs(coupling_cc + self.config.generator_cg) / jp)
+        e = _expm((base + coupling_cc * per_cc) * dt, norm)
+        f = e[n:2 * n, n:2 * n].T
+        out = np.empty((3, n, n))
+        out[0] = f
+        for i, block in ((1, e[:n, n:2 * n]), (2, e[:n, 2 * n:])):
+            qd = f @ block
+            out[i] = 0.5 * (qd + qd.T)
+        return out
 
     def step(self, stamp: float, spin_axis: float, flywheel: float, coupling_cc: float,
              use: tuple[bool, bool] = (True, True)) -> str | None:
@@ -239,18 +244,25 @@ class SlipEstimator:
                 return None
             self._initialise(stamp, spin_axis, flywheel)
             return "angle ambiguous after a gap"
-        h_spin, h_fly = float(kf.x[SPIN_ANGLE, 0]), float(kf.x[FLY_ANGLE, 0])
         # the innovation wrapped to the turn nearest the prediction (encoders that wrap or count on alike)
-        y = np.array([_wrap1(spin_axis - h_spin), _wrap1(flywheel - h_fly)])
-        s = np.array([[kf.P[SPIN_ANGLE, SPIN_ANGLE], kf.P[SPIN_ANGLE, FLY_ANGLE]],
-                      [kf.P[FLY_ANGLE, SPIN_ANGLE], kf.P[FLY_ANGLE, FLY_ANGLE]]]) + kf.R
-        self.innovation_sigma = (abs(y[0]) / math.sqrt(s[0, 0]), abs(y[1]) / math.sqrt(s[1, 1]))
-        self.nis = float(y @ _inv2(s) @ y)
+        y_spin = _wrap1(spin_axis - float(kf.x[SPIN_ANGLE, 0]))
+        y_fly = _wrap1(flywheel - float(kf.x[FLY_ANGLE, 0]))
+        s_spin, s_fly = float(kf.P[SPIN_ANGLE, SPIN_ANGLE]) + kf.r, float(kf.P[FLY_ANGLE, FLY_ANGLE]) + kf.r
+        s_cross = float(kf.P[SPIN_ANGLE, FLY_ANGLE])
+        det = s_spin * s_fly - s_cross * s_cross
+        self.innovation_sigma = (abs(y_spin) / math.sqrt(s_spin), abs(y_fly) / math.sqrt(s_fly))
+        self.nis = (y_spin * y_spin * s_fly - 2.0 * y_spin * y_fly * s_cross + y_fly * y_fly * s_spin) / det
         self.stamp = stamp
-        if any(use):
+        if use[0] or use[1]:
             self._adapt(use)
-            rows = slice(0, 2) if all(use) else (slice(0, 1) if use[0] else slice(1, 2))
-            kf.update(y[rows], s[rows, rows], rows)
+            if use[0] and use[1]:
+                y = np.array(((y_spin,), (y_fly,)))
+                s_inv = np.array(((s_fly / det, -s_cross / det), (-s_cross / det, s_spin / det)))
+                kf.update(y, s_inv, _BOTH)
+            elif use[0]:
+                kf.update(np.array(((y_spin,),)), np.array(((1.0 / s_spin,),)), _SPIN_ONLY)
+            else:
+                kf.update(np.array(((y_fly,),)), np.array(((1.0 / s_fly,),)), _FLY_ONLY)
         kf.x[SPIN_ANGLE, 0] = _wrap1(float(kf.x[SPIN_ANGLE, 0]))
         kf.x[FLY_ANGLE, 0] = _wrap1(float(kf.x[FLY_ANGLE, 0]))
         if not math.isfinite(float(kf.x.sum()) + float(kf.P.sum())):  # NaN/Inf anywhere propagates
