@@ -9,6 +9,7 @@ import math
 import os
 import signal
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -152,6 +153,10 @@ def test_the_engine_runs_the_real_cell_runner_on_a_local_cluster(client, tmp_pat
     assert results[c] == run_cell(c)  # deterministic: the worker's result is the local one
     assert results[h]["coupling_cc"] in [float(s.split(":")[0]) for s in results[h]["tried"].split(", ")]
     assert len(results[h]["tried"].split(", ")) == 3
+    # the workers run without the nanny's MALLOC_TRIM_THRESHOLD_ (its trimming slowed a cell) and one-threaded
+    envs = client.run(lambda: {k: os.environ.get(k) for k in ("MALLOC_TRIM_THRESHOLD_", "OMP_NUM_THREADS")})
+    assert envs and all(e == {"MALLOC_TRIM_THRESHOLD_": os.environ.get("MALLOC_TRIM_THRESHOLD_"),
+                              "OMP_NUM_THREADS": "1"} for e in envs.values()), envs
 
 
 # ---- outputs (MHKiT) --------------------------------------------------------------------------------------
@@ -232,4 +237,50 @@ def test_an_interrupted_sweep_closes_its_cluster_and_exits_130_without_a_traceba
     sweep.add_arguments(p)
     assert sweep.run(p.parse_args(["--preset", "small", "--no-progress"])) == 130
     assert closed == ["client", "cluster"]
+    assert "Traceback" not in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("signum, hangup", [(signal.SIGTERM, signal.SIG_IGN), (signal.SIGHUP, signal.SIG_DFL)],
+                         ids=["SIGTERM, started under nohup", "SIGHUP"])
+def test_sigterm_or_sighup_ends_a_sweep_as_ctrl_c_does_and_the_handlers_are_restored(monkeypatch, capsys, signum,
+                                                                                      hangup):
+    """kill, systemd or a closed terminal: the cluster is closed, exit 128 + the signal, no traceback; a SIGHUP
+    the process was started to ignore (nohup) stays ignored."""
+    import argparse
+
+    from gyropto_ros.jobs import sweep
+
+    closed, during = [], []
+
+    class FakeCluster:
+        def close(self):
+            closed.append("cluster")
+
+    class FakeClient:
+        cluster = FakeCluster()
+
+        def close(self):
+            closed.append("client")
+
+    def signalled(cells, client, cache, **kwargs):
+        during.append(signal.getsignal(signal.SIGHUP))
+        os.kill(os.getpid(), signum)
+        time.sleep(5.0)  # the handler raises in this thread at once; reaching the end means it did not
+        raise AssertionError("the signal did not stop the sweep")
+
+    monkeypatch.setattr(sweep, "missing_modules", lambda: [])
+    monkeypatch.setattr(sweep, "start_client", lambda scheduler, workers: FakeClient())
+    monkeypatch.setattr(sweep, "execute", signalled)
+    p = argparse.ArgumentParser()
+    sweep.add_arguments(p)
+    term_before, hup_before = signal.getsignal(signal.SIGTERM), signal.signal(signal.SIGHUP, hangup)
+    try:
+        code = sweep.run(p.parse_args(["--preset", "small", "--no-progress"]))
+        term_after, hup_after = signal.getsignal(signal.SIGTERM), signal.getsignal(signal.SIGHUP)
+    finally:
+        signal.signal(signal.SIGHUP, hup_before)
+    assert code == 128 + signum
+    assert closed == ["client", "cluster"]
+    assert (during[0] == signal.SIG_IGN) == (hangup == signal.SIG_IGN)
+    assert term_after == term_before and hup_after == hangup
     assert "Traceback" not in capsys.readouterr().err

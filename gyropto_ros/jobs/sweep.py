@@ -23,6 +23,7 @@ import dataclasses
 import json
 import logging
 import os
+import signal
 import sys
 import time
 import traceback
@@ -148,8 +149,12 @@ def start_client(scheduler: str | None, workers: int):
     # A cell is seconds of pure Python holding the GIL. The worker's statistical profiler (100 Hz), its
     # event-loop tick (50 Hz) and memory monitor (10 Hz) each take the GIL from it. Two law cells on 1 worker
     # against a plain loop: +9 % and +17 % with Dask's defaults, −1 % to +10 % with these (docs/benchmarks.md).
+    # The nanny also starts its workers with MALLOC_TRIM_THRESHOLD_=65536, so that glibc hands freed memory
+    # back at once: a cell holds tens of MB, and the trimming cost a law cell 40–70 % more page faults and
+    # 1–3 % of its time; it is left out.
     dask.config.set({"distributed.worker.profile.enabled": False, "distributed.admin.tick.interval": "500ms",
-                     "distributed.worker.memory.monitor-interval": "1s"})
+                     "distributed.worker.memory.monitor-interval": "1s",
+                     "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None})
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None,
                            silence_logs=logging.WARNING)  # a dead worker is reported by its nanny
     return Client(cluster)
@@ -167,6 +172,28 @@ def _error(future) -> str:
 
 
 EXIT_INTERRUPTED = 130  # as a shell reports a process ended by SIGINT
+
+
+class _Stopped(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, taken as Ctrl-C is: finished cells are in the cache, the cluster is closed."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _stop_on_signal(signum, frame):
+    raise _Stopped(signum)
+
+
+def _take_stop_signals() -> dict:
+    """SIGTERM (systemd, kill, a batch scheduler) and SIGHUP (the terminal or ssh session going away) end the
+    sweep as Ctrl-C does, instead of at once with the cluster's processes left to themselves. A SIGHUP that
+    the process was started to ignore (``nohup``) stays ignored. Returns the previous handlers."""
+    taken = [signal.SIGTERM]
+    if signal.getsignal(signal.SIGHUP) != signal.SIG_IGN:
+        taken.append(signal.SIGHUP)
+    return {s: signal.signal(s, _stop_on_signal) for s in taken}
 
 
 def close_client(client, own_cluster: bool, quiet: bool = False) -> None:
@@ -297,15 +324,23 @@ def run(args) -> int:
     cells = plan(grid, config, seeds, duration, _plant(args.plant))
     cache = CellCache(args.cache, code_version())
     t0 = time.perf_counter()
-    client = start_client(args.scheduler, args.workers)
+    previous = _take_stop_signals()
     try:
-        print(f"[sweep] {args.preset}: {len(grid.hs)} × {len(grid.tp)} seas × {len(seeds)} seeds × "
-              f"{len(config.fixed_cc) + 2} strategies, {duration:g} s each, on {client}")
-        results, failures = execute(cells, client, cache, retries=args.retries, progress=not args.no_progress)
-    except KeyboardInterrupt:  # execute said what is kept; no traceback for a Ctrl-C
-        close_client(client, own_cluster=not args.scheduler, quiet=True)
-        return EXIT_INTERRUPTED
-    close_client(client, own_cluster=not args.scheduler)
+        client = start_client(args.scheduler, args.workers)
+        try:
+            print(f"[sweep] {args.preset}: {len(grid.hs)} × {len(grid.tp)} seas × {len(seeds)} seeds × "
+                  f"{len(config.fixed_cc) + 2} strategies, {duration:g} s each, on {client}")
+            results, failures = execute(cells, client, cache, retries=args.retries,
+                                        progress=not args.no_progress)
+        except KeyboardInterrupt as stop:  # execute said what is kept; no traceback for a Ctrl-C
+            close_client(client, own_cluster=not args.scheduler, quiet=True)
+            return 128 + stop.signum if isinstance(stop, _Stopped) else EXIT_INTERRUPTED
+        close_client(client, own_cluster=not args.scheduler)
+    except _Stopped as stop:  # while the cluster started or closed
+        return 128 + stop.signum
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
     seconds = time.perf_counter() - t0
     from gyropto_ros.jobs.envelope import write_outputs
 
