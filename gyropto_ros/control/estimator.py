@@ -180,9 +180,9 @@ class SlipEstimator:
         < 4e-5 rad, a tenth of the encoder's quantisation noise), so that a fixed-rate stream, whose stamp
         differences wobble in the last float digits, and a jittery rig hit the cache of recent discretisations
         (``CACHE_SIZE``). In ``coupling_cc``, (F, Q) are exact on a grid of ``CC_GRID`` and linear in between:
-        F and Q are smooth in c_c, so the interpolation errs by ≈ CC_GRID²/8 · |∂²F/∂c_c²| (< 1e-9 of F at
-        the placeholder Jp), far below the rounding of c_c it replaces, and a c_c that moves every sample
-        costs two products instead of matrix exponentials."""
+        F and Q are smooth in c_c, so the interpolation errs by ≈ CC_GRID²/8 · |∂²F/∂c_c²|, which grows as
+        dt² (at the placeholder Jp: < 1e-9 of F over a 5 ms interval, a few 1e-6 over a 0.3 s gap), and a c_c
+        that moves every sample costs two array operations instead of matrix exponentials."""
         f, q_spin, q_fly = self._discretised(dt, coupling_cc)
         return f, self.adaptation[0] * q_spin + self.adaptation[1] * q_fly
 
