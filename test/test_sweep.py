@@ -77,6 +77,20 @@ def test_cache_key_changes_with_any_input_and_with_the_code_version():
     assert cell_key(c, "v1") != cell_key(dataclasses.replace(c, plant=(("generator_cg", 1.2),)), "v1")
 
 
+def test_the_code_version_ignores_comments_and_docstrings_but_not_code():
+    from gyropto_ros.jobs.sweep_cell import _code
+
+    src = b'"""Module."""\nimport math\n\n\ndef f(x):\n    """Doc."""\n    return math.sqrt(x)  # why\n'
+    reworded = (b'"""Module, reworded."""\nimport math\n\n# a note\ndef f(x):\n    """Other doc."""\n\n'
+                b"    return math.sqrt(x)\n")
+    assert _code(src) == _code(reworded)
+    assert _code(src) != _code(src.replace(b"sqrt", b"exp"))
+    assert _code(src) != _code(src.replace(b"return math.sqrt(x)", b'"""Doc."""\n    return math.sqrt(x)'))
+    only_doc = b'def f():\n    """Doc."""\n'
+    assert _code(only_doc) == _code(b"def f():\n    pass\n")
+    assert _code(b"X = 'text'\n") != _code(b"X = 'other'\n")  # a string that is data counts
+
+
 # ---- the Dask engine ------------------------------------------------------------------------------------
 def fake_runner(folder, c):
     """A quick stand-in for run_cell: counts its runs per cell in ``folder``; the cell with seed 666 kills its

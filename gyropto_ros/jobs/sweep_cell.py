@@ -15,6 +15,7 @@ from the sea), power CoV, mean c_c, and the float's motion against the model's l
 
 from __future__ import annotations
 
+import ast
 import dataclasses
 import hashlib
 import json
@@ -115,11 +116,24 @@ _VERSIONED = ("gyropto_ros/model", "gyropto_ros/waves", "gyropto_ros/control", "
 _CONFIG_FILES = ("gyropto.yaml", "hydro.yaml", "hydro_bem.npz", "controller.yaml", "sim.yaml")
 
 
+def _code(source: bytes) -> bytes:
+    """A Python source as its syntax tree without docstrings: comments, docstrings and layout do not change a
+    cell's result, so editing them keeps a sweep's cache."""
+    tree = ast.parse(source)
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        if (isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)) and body
+                and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            node.body = body[1:] or [ast.Pass()]
+    return ast.dump(tree).encode()
+
+
 @lru_cache(maxsize=1)
 def code_version() -> str:
-    """A hash of what a cell's result depends on besides its inputs: the sources of the model, waves,
-    control, simulator, metrics and this runner, the device, hydrodynamics, controller and simulator files,
-    and the versions of numpy, scipy and numba."""
+    """A hash of what a cell's result depends on besides its inputs: the code of the model, waves, control,
+    simulator, metrics and this runner (their syntax trees, so comments and docstrings do not count), the
+    device, hydrodynamics, controller and simulator files, and the versions of numpy, scipy and numba."""
     import numba
     import scipy
 
@@ -132,7 +146,8 @@ def code_version() -> str:
     files += [config_path(name) for name in _CONFIG_FILES]
     for f in files:
         h.update(f.name.encode())
-        h.update(Path(f).read_bytes())
+        data = Path(f).read_bytes()
+        h.update(_code(data) if f.suffix == ".py" else data)
     for mod in (np, scipy, numba):
         h.update(f"{mod.__name__}={mod.__version__}".encode())
     return h.hexdigest()[:16]
