@@ -224,11 +224,9 @@ def test_outputs_carry_units_and_the_annual_energy_is_power_times_occurrence_tim
     assert "boom" in (tmp_path / "summary.md").read_text()
 
 
-def test_an_interrupted_sweep_closes_its_cluster_and_exits_130_without_a_traceback(monkeypatch, capsys):
-    import argparse
-
-    from gyropto_ros.jobs import sweep
-
+def fake_sweep(monkeypatch, sweep, execute) -> list:
+    """``sweep.run`` with ``execute`` in place of the engine and a client whose closing (and its cluster's) is
+    recorded in the returned list."""
     closed = []
 
     class FakeCluster:
@@ -241,12 +239,21 @@ def test_an_interrupted_sweep_closes_its_cluster_and_exits_130_without_a_traceba
         def close(self):
             closed.append("client")
 
+    monkeypatch.setattr(sweep, "missing_modules", lambda: [])
+    monkeypatch.setattr(sweep, "start_client", lambda scheduler, workers: FakeClient())
+    monkeypatch.setattr(sweep, "execute", execute)
+    return closed
+
+
+def test_an_interrupted_sweep_closes_its_cluster_and_exits_130_without_a_traceback(monkeypatch, capsys):
+    import argparse
+
+    from gyropto_ros.jobs import sweep
+
     def interrupted(cells, client, cache, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(sweep, "missing_modules", lambda: [])
-    monkeypatch.setattr(sweep, "start_client", lambda scheduler, workers: FakeClient())
-    monkeypatch.setattr(sweep, "execute", interrupted)
+    closed = fake_sweep(monkeypatch, sweep, interrupted)
     p = argparse.ArgumentParser()
     sweep.add_arguments(p)
     assert sweep.run(p.parse_args(["--preset", "small", "--no-progress"])) == 130
@@ -264,17 +271,7 @@ def test_sigterm_or_sighup_ends_a_sweep_as_ctrl_c_does_and_the_handlers_are_rest
 
     from gyropto_ros.jobs import sweep
 
-    closed, during = [], []
-
-    class FakeCluster:
-        def close(self):
-            closed.append("cluster")
-
-    class FakeClient:
-        cluster = FakeCluster()
-
-        def close(self):
-            closed.append("client")
+    during = []
 
     def signalled(cells, client, cache, **kwargs):
         during.append(signal.getsignal(signal.SIGHUP))
@@ -282,9 +279,7 @@ def test_sigterm_or_sighup_ends_a_sweep_as_ctrl_c_does_and_the_handlers_are_rest
         time.sleep(5.0)  # the handler raises in this thread at once; reaching the end means it did not
         raise AssertionError("the signal did not stop the sweep")
 
-    monkeypatch.setattr(sweep, "missing_modules", lambda: [])
-    monkeypatch.setattr(sweep, "start_client", lambda scheduler, workers: FakeClient())
-    monkeypatch.setattr(sweep, "execute", signalled)
+    closed = fake_sweep(monkeypatch, sweep, signalled)
     p = argparse.ArgumentParser()
     sweep.add_arguments(p)
     term_before, hup_before = signal.getsignal(signal.SIGTERM), signal.signal(signal.SIGHUP, hangup)
