@@ -55,6 +55,14 @@ def _wrap1(angle: float) -> float:
     return (angle + math.pi) % _TWO_PI - math.pi
 
 
+def _remember(cache: dict, key, value):
+    """Store ``value`` under ``key``, the oldest entry dropped beyond ``CACHE_SIZE``; returns ``value``."""
+    if len(cache) >= CACHE_SIZE:
+        cache.pop(next(iter(cache)))
+    cache[key] = value
+    return value
+
+
 def _expm(m: np.ndarray, norm: float) -> np.ndarray:
     """exp(m) for a Van Loan block matrix: scaling and squaring of a Taylor series whose order makes the
     truncation < 1e-16 relative. ``norm`` bounds the dynamics blocks only: the noise blocks enter exp(m)
@@ -130,7 +138,7 @@ class SlipEstimator:
         self.config = config
         q = 2.0 * math.pi / config.counts_per_rev
         self.kf.r = q * q / 12.0 + config.encoder_noise**2
-        self._cache = {}
+        self._cache, self._points = {}, {}  # per (dt steps, c_c grid interval), per (dt steps, grid point)
         self._parts = None
 
     @property
@@ -194,14 +202,19 @@ class SlipEstimator:
         key = (steps, cell)
         hit = self._cache.get(key)
         if hit is None:
-            lower = self._exact(steps * DT_RESOLUTION, cell * CC_GRID)
-            hit = (lower, self._exact(steps * DT_RESOLUTION, (cell + 1) * CC_GRID) - lower)
-            if len(self._cache) >= CACHE_SIZE:
-                self._cache.pop(next(iter(self._cache)))  # the oldest entry
-            self._cache[key] = hit
+            lower, upper = self._grid_point(steps, cell), self._grid_point(steps, cell + 1)
+            hit = _remember(self._cache, key, (lower, upper - lower))
         lower, slope = hit
         weight = grid - cell
         return lower + weight * slope if weight > 0.0 else lower
+
+    def _grid_point(self, steps: int, cell: int) -> np.ndarray:
+        """``_exact`` at the grid's c_c ``cell`` · CC_GRID, cached: c_c moving on into the next grid interval
+        shares the boundary's exponential with the interval it leaves."""
+        hit = self._points.get((steps, cell))
+        if hit is None:
+            hit = _remember(self._points, (steps, cell), self._exact(steps * DT_RESOLUTION, cell * CC_GRID))
+        return hit
 
     def _exact(self, dt: float, coupling_cc: float) -> np.ndarray:
         """(F, Q_spin, Q_fly) stacked, over ``dt`` at ``coupling_cc`` exactly: one 15×15 matrix exponential."""
