@@ -2,6 +2,7 @@
 the context down) ends in every thread's stack on stderr and exit code 1, not in a process that never exits."""
 
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -62,6 +63,8 @@ def test_with_gdb_asked_for_a_hanging_teardown_also_writes_the_native_stacks(tmp
     assert "[teardown] still running after 0.5 s: native stacks (gdb)" in text, text
     assert "Thread 1 " in text and "#0 " in text, text  # gdb's backtrace of every thread
     assert "Timeout (0:00:01)!" in text and "in destroy_node" in text, text  # and faulthandler's, as without
+    # whole lines: gdb writes nothing once it has let the process go, when faulthandler's dump starts
+    assert re.search(r'^  File ".*node_support\.py", line \d+ in run_node$', text, re.MULTILINE), text
 
 
 def test_a_hanging_teardown_ends_in_the_stacks_and_exit_1(tmp_path):

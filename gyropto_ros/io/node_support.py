@@ -102,6 +102,10 @@ def run_node(factory: Callable[[], Node], args=None, spin: Callable[[Node, StopR
 
 
 TEARDOWN_GDB = "GYROPTO_TEARDOWN_GDB"  # set (to anything) and gdb installed: native stacks of a slow teardown
+# gdb says nothing of threads coming and going, nor "[Inferior 1 (process N) detached]" once it lets the process
+# go: from that instant faulthandler's dump (its deadline passed while gdb held the process) writes to the same
+# stderr, and the two would interleave mid-line.
+_GDB_QUIET = "-iex 'set print inferior-events off' -iex 'set print thread-events off'"
 
 
 def _native_stacks_later(after: float):
@@ -113,7 +117,8 @@ def _native_stacks_later(after: float):
     if gdb is None:
         return None
     script = (f"sleep {after:.3f}; echo '[teardown] still running after {after:g} s: native stacks (gdb)' >&2; "
-              f"exec {shlex.quote(gdb)} -p {os.getpid()} -batch -nx -ex 'thread apply all bt' </dev/null >&2")
+              f"exec {shlex.quote(gdb)} -p {os.getpid()} -batch -nx {_GDB_QUIET} -ex 'thread apply all bt' "
+              "</dev/null >&2")
     try:
         return subprocess.Popen(["/bin/sh", "-c", script], stdout=sys.stderr.fileno(), stderr=sys.stderr.fileno(),
                                 start_new_session=True)
