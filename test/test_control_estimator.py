@@ -189,3 +189,27 @@ def test_ambiguous_angle_after_a_long_gap_reinitialises():
         est.step(k * 0.005, -70.0 * k * 0.005, -69.0 * k * 0.005, 0.052)
     assert est.step(0.995 + 50.0, 0.0, 0.0, 0.052) == "angle ambiguous after a gap"
     assert est.estimate().spin_axis_speed == 0.0
+
+
+@pytest.mark.parametrize("measured", [(0, 3), (0,), (3,)])
+def test_the_float_update_is_the_joseph_form_update_of_the_measured_angles(measured):
+    from gyropto_ros.control.estimator import SPIN_ANGLE, kalman_update
+
+    rng = np.random.default_rng(len(measured) + measured[0])
+    a = rng.normal(size=(5, 5)) * np.array([1e-3, 1.0, 30.0, 1e-3, 1.0])  # scales as the filter's states
+    p = a @ a.T + 1e-8 * np.eye(5)
+    x, r = rng.normal(size=5), 3e-7
+    y = rng.normal(scale=1e-3, size=2)  # innovations of (spin, fly)
+    rows = [0 if i == SPIN_ANGLE else 1 for i in measured]  # the measured angles among (spin, fly)
+    h = np.eye(5)[list(measured)]
+    s = h @ p @ h.T + r * np.eye(len(measured))
+    gain = p @ h.T @ np.linalg.inv(s)
+    joseph = (np.eye(5) - gain @ h) @ p @ (np.eye(5) - gain @ h).T + r * gain @ gain.T
+    s_inv = np.zeros((2, 2))  # in (spin, fly) coordinates, the row and column of a left-out angle zero
+    s_inv[np.ix_(rows, rows)] = np.linalg.inv(s)
+    y_used = np.where(np.isin([0, 1], rows), y, 0.0)
+    new_x, new_p = kalman_update(x.tolist(), p.tolist(), y_used[0], y_used[1], (s_inv[0, 0], s_inv[0, 1], s_inv[1, 1]))
+    new_p = np.array(new_p)
+    np.testing.assert_allclose(new_x, x + gain @ y[rows], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(new_p, joseph, rtol=1e-9, atol=1e-12 * np.abs(p).max())
+    assert np.array_equal(new_p, new_p.T)  # exactly symmetric

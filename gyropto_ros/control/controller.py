@@ -31,9 +31,9 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import Enum
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 from gyropto_ros import levels
 from gyropto_ros.contract import FLYWHEEL, FLYWHEEL_INDEX, JOINT_NAMES, SPIN_AXIS, SPIN_AXIS_INDEX
@@ -61,12 +61,13 @@ LEVELS = {Mode.WAITING: levels.WARN, Mode.TRACKING: levels.OK, Mode.HOLDING: lev
           Mode.STALE: levels.STALE}
 
 
-@dataclass(frozen=True)
-class ControllerOutput:
+class ControllerOutput(NamedTuple):
+    """One answer of the controller (immutable: a named tuple, built once per measurement)."""
+
     coupling_cc: float  # [N m s]
     estimate: Estimate
     accepted: bool  # False: the measurement was rejected (and the held or safe command answered)
-    diagnostics: dict = field(default_factory=dict)
+    diagnostics: dict  # flat, for /diagnostics
 
 
 @dataclass

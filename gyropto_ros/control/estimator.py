@@ -17,15 +17,15 @@ angles and encoders that count on are handled alike; this needs the motion betwe
 predicted to better than π (a re-initialisation is forced when the predicted angle spread exceeds
 ``AMBIGUOUS_ANGLE_STD``). Slip ``ϑ̇ − θ̇`` [rad/s] and its variance follow from the state and covariance.
 
-The filter's two steps are written out here (``_Kalman``: predict, and the Joseph-form update, the forms
-filterpy's ``KalmanFilter`` uses), so the controller starts without importing filterpy and scipy.stats
-for two matrix products (the start-up cost: docs/benchmarks.md).
+The filter's two steps are written out here (``_Kalman.predict`` in numpy, ``kalman_update`` in floats), so
+the controller starts without importing filterpy and scipy.stats for two matrix products (the start-up
+cost: docs/benchmarks.md).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -34,9 +34,6 @@ from gyropto_ros.control.config import ControllerConfig
 N_STATES = 5
 SPIN_ANGLE, SPIN_SPEED, SPIN_ACCEL, FLY_ANGLE, FLY_SPEED = range(N_STATES)
 AMBIGUOUS_ANGLE_STD = math.pi / 3  # [rad] beyond this a wrapped innovation may pick the wrong turn
-_BOTH = slice(SPIN_ANGLE, FLY_ANGLE + 1, FLY_ANGLE - SPIN_ANGLE)  # the measured states, as a slice of x
-_SPIN_ONLY, _FLY_ONLY = slice(SPIN_ANGLE, SPIN_ANGLE + 1), slice(FLY_ANGLE, FLY_ANGLE + 1)
-_EYE5 = np.eye(N_STATES)
 _TWO_PI = 2.0 * math.pi
 DT_RESOLUTION = 1e-6  # [s] sample intervals are discretised to the microsecond (see transition)
 CC_GRID = 1e-3  # [N m s] c_c spacing of the exact discretisations, linear in between (see transition)
@@ -83,9 +80,9 @@ def _expm(m: np.ndarray, norm: float) -> np.ndarray:
     return out
 
 
-@dataclass(frozen=True)
-class Estimate:
-    """What the controller knows about the speeds [rad/s] and their variances [rad²/s²]."""
+class Estimate(NamedTuple):
+    """What the controller knows about the speeds [rad/s] and their variances [rad²/s²] (immutable; a named
+    tuple, built in half the time of a frozen dataclass, once per measurement)."""
 
     spin_axis_speed: float
     flywheel_speed: float
@@ -100,8 +97,8 @@ class Estimate:
 
 
 class _Kalman:
-    """State ``x`` (column), covariance ``P``, encoder noise variance ``r`` (both encoders alike); predict, and
-    update in Joseph form with the angles ``measured`` (a slice of the states: both angles, or one)."""
+    """State ``x`` (column), covariance ``P``, encoder noise variance ``r`` (both encoders alike). The
+    prediction is two matrix products; the update (``kalman_update``) is written in floats."""
 
     def __init__(self):
         self.x = np.zeros((N_STATES, 1))
@@ -112,14 +109,29 @@ class _Kalman:
         self.x = F @ self.x
         self.P = F @ self.P @ F.T + Q
 
-    def update(self, y: np.ndarray, s_inv: np.ndarray, measured: slice) -> None:
-        """Update with the innovation ``y`` (column) of the ``measured`` angles, ``s_inv`` the inverse of its
-        covariance. H selects states, so P Hᵀ is a column slice of P and I − K H a copy of I less K there."""
-        gain = self.P[:, measured] @ s_inv
-        self.x = self.x + gain @ y
-        joseph = _EYE5.copy()
-        joseph[:, measured] -= gain
-        self.P = joseph @ self.P @ joseph.T + self.r * (gain @ gain.T)
+
+def kalman_update(x: list, p: list, y_spin: float, y_fly: float, s_inv: tuple) -> tuple[list, list]:
+    """The Kalman update of state ``x`` and covariance ``p`` (lists of floats, rows) with the innovations of the
+    two encoder angles; ``s_inv`` = (spin-spin, spin-fly, fly-fly) entries of the inverse of their covariance S,
+    the row and column of an angle left out zero (then this is the one-angle update exactly). Returns the new
+    (x, p).
+
+    H selects the two angle states, so H P is two rows of P and, P being symmetric, P Hᵀ their transpose:
+    K = P Hᵀ S⁻¹ is two columns of five. With the optimal gain the Joseph form (I − K H) P (I − K H)ᵀ + K R Kᵀ
+    equals P − K H P, which is symmetric: computed on the upper triangle and mirrored. In floats, not numpy:
+    numpy's per-call cost (1–2 µs on the 2-core machine) made the update's ten small array operations the
+    largest part of the controller's time per measurement (docs/benchmarks.md)."""
+    spin, fly = p[SPIN_ANGLE], p[FLY_ANGLE]
+    i_ss, i_sf, i_ff = s_inv
+    k_spin = [a * i_ss + b * i_sf for a, b in zip(spin, fly, strict=True)]
+    k_fly = [a * i_sf + b * i_ff for a, b in zip(spin, fly, strict=True)]
+    x = [xi + ks * y_spin + kf * y_fly for xi, ks, kf in zip(x, k_spin, k_fly, strict=True)]
+    new = [[0.0] * N_STATES for _ in range(N_STATES)]
+    for i in range(N_STATES):
+        ks, kf, row = k_spin[i], k_fly[i], p[i]
+        for j in range(i, N_STATES):
+            new[i][j] = new[j][i] = row[j] - ks * spin[j] - kf * fly[j]
+    return x, new
 
 
 class SlipEstimator:
@@ -192,7 +204,7 @@ class SlipEstimator:
         dt² (at the placeholder Jp: < 1e-9 of F over a 5 ms interval, a few 1e-6 over a 0.3 s gap), and a c_c
         that moves every sample costs two array operations instead of matrix exponentials."""
         f, q_spin, q_fly = self._discretised(dt, coupling_cc)
-        return f, self.adaptation[0] * q_spin + self.adaptation[1] * q_fly
+        return f, self.adaptation[0] * q_spin + q_fly  # the flywheel's density is not adapted (``_adapt``)
 
     def _discretised(self, dt: float, coupling_cc: float) -> np.ndarray:
         """(F, Q of the spin-axis noise, Q of the flywheel noise), stacked, over ``dt`` at ``coupling_cc``."""
@@ -251,17 +263,18 @@ class SlipEstimator:
         if dt > 0.0:
             f, qd = self.transition(dt, coupling_cc)
             kf.predict(F=f, Q=qd)
-        if max(kf.P[SPIN_ANGLE, SPIN_ANGLE], kf.P[FLY_ANGLE, FLY_ANGLE]) > AMBIGUOUS_ANGLE_STD**2:
+        x, p = kf.x.ravel().tolist(), kf.P.tolist()  # floats from here on (see ``kalman_update``)
+        if max(p[SPIN_ANGLE][SPIN_ANGLE], p[FLY_ANGLE][FLY_ANGLE]) > AMBIGUOUS_ANGLE_STD**2:
             if not all(use):
                 self.stamp = stamp
                 return None
             self._initialise(stamp, spin_axis, flywheel)
             return "angle ambiguous after a gap"
         # the innovation wrapped to the turn nearest the prediction (encoders that wrap or count on alike)
-        y_spin = _wrap1(spin_axis - float(kf.x[SPIN_ANGLE, 0]))
-        y_fly = _wrap1(flywheel - float(kf.x[FLY_ANGLE, 0]))
-        s_spin, s_fly = float(kf.P[SPIN_ANGLE, SPIN_ANGLE]) + kf.r, float(kf.P[FLY_ANGLE, FLY_ANGLE]) + kf.r
-        s_cross = float(kf.P[SPIN_ANGLE, FLY_ANGLE])
+        y_spin = _wrap1(spin_axis - x[SPIN_ANGLE])
+        y_fly = _wrap1(flywheel - x[FLY_ANGLE])
+        s_spin, s_fly = p[SPIN_ANGLE][SPIN_ANGLE] + kf.r, p[FLY_ANGLE][FLY_ANGLE] + kf.r
+        s_cross = p[SPIN_ANGLE][FLY_ANGLE]
         det = s_spin * s_fly - s_cross * s_cross
         self.innovation_sigma = (abs(y_spin) / math.sqrt(s_spin), abs(y_fly) / math.sqrt(s_fly))
         self.nis = (y_spin * y_spin * s_fly - 2.0 * y_spin * y_fly * s_cross + y_fly * y_fly * s_spin) / det
@@ -269,18 +282,16 @@ class SlipEstimator:
         if use[0] or use[1]:
             self._adapt(use)
             if use[0] and use[1]:
-                y = np.array(((y_spin,), (y_fly,)))
-                s_inv = np.array(((s_fly / det, -s_cross / det), (-s_cross / det, s_spin / det)))
-                kf.update(y, s_inv, _BOTH)
+                x, p = kalman_update(x, p, y_spin, y_fly, (s_fly / det, -s_cross / det, s_spin / det))
             elif use[0]:
-                kf.update(np.array(((y_spin,),)), np.array(((1.0 / s_spin,),)), _SPIN_ONLY)
+                x, p = kalman_update(x, p, y_spin, 0.0, (1.0 / s_spin, 0.0, 0.0))
             else:
-                kf.update(np.array(((y_fly,),)), np.array(((1.0 / s_fly,),)), _FLY_ONLY)
-        kf.x[SPIN_ANGLE, 0] = _wrap1(float(kf.x[SPIN_ANGLE, 0]))
-        kf.x[FLY_ANGLE, 0] = _wrap1(float(kf.x[FLY_ANGLE, 0]))
-        if not math.isfinite(float(kf.x.sum()) + float(kf.P.sum())):  # NaN/Inf anywhere propagates
+                x, p = kalman_update(x, p, 0.0, y_fly, (0.0, 0.0, 1.0 / s_fly))
+        x[SPIN_ANGLE], x[FLY_ANGLE] = _wrap1(x[SPIN_ANGLE]), _wrap1(x[FLY_ANGLE])
+        if not math.isfinite(sum(x) + sum(map(sum, p))):  # NaN/Inf anywhere propagates
             self._initialise(stamp, spin_axis, flywheel)
             return "filter diverged"
+        kf.x, kf.P = np.array(x).reshape(N_STATES, 1), np.array(p)
         return None
 
     def _adapt(self, use: tuple[bool, bool]) -> None:
@@ -301,15 +312,11 @@ class SlipEstimator:
         if self.stamp is None:
             nan = float("nan")
             return Estimate(nan, nan, nan, nan, nan, nan)
-        x, p = self.kf.x[:, 0], self.kf.P
-        return Estimate(
-            spin_axis_speed=float(x[SPIN_SPEED]),
-            flywheel_speed=float(x[FLY_SPEED]),
-            slip=float(x[FLY_SPEED] - x[SPIN_SPEED]),
-            spin_axis_speed_variance=float(p[SPIN_SPEED, SPIN_SPEED]),
-            flywheel_speed_variance=float(p[FLY_SPEED, FLY_SPEED]),
-            slip_variance=float(p[FLY_SPEED, FLY_SPEED] + p[SPIN_SPEED, SPIN_SPEED] - 2 * p[FLY_SPEED, SPIN_SPEED]),
-        )
+        x, p = self.kf.x.ravel().tolist(), self.kf.P.tolist()  # floats: one conversion each
+        spin, fly = x[SPIN_SPEED], x[FLY_SPEED]
+        var_spin, var_fly, cov = p[SPIN_SPEED][SPIN_SPEED], p[FLY_SPEED][FLY_SPEED], p[FLY_SPEED][SPIN_SPEED]
+        return Estimate(spin_axis_speed=spin, flywheel_speed=fly, slip=fly - spin, spin_axis_speed_variance=var_spin,
+                        flywheel_speed_variance=var_fly, slip_variance=var_fly + var_spin - 2.0 * cov)
 
     @property
     def state(self) -> np.ndarray:
