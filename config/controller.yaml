@@ -34,6 +34,7 @@
     law_margin_exponent: 2.0         # nominal also scales as (lock margin / reference) ** exponent (0 = off)
     law_tilt_time: 10.0              # [s] time constant of the float-tilt statistics
     law_utilisation_gain: 0.0        # [1/s] lock-utilisation factor: d ln(factor)/dt = gain · (reference − peak); 0 = off
+    law_utilisation_proportional: 0.0  # lock-utilisation factor also × exp(this · (reference − utilisation)); 0 = off
     law_utilisation_reference: 0.85  # share of the ring's drive capacity aimed at (the lock breaks at 1)
     law_utilisation_time: 4.0        # [s] averaging of the float motion demodulated by the ring
     law_utilisation_release: 20.0    # [s] release time of the utilisation peak tracker

@@ -172,6 +172,9 @@ CONTROLLER = (
     Param("law_tilt_time", "time constant of the float-tilt statistics", "s", gt=0, dynamic=True),
     Param("law_utilisation_gain", "rate of the lock-utilisation factor: d ln(factor)/dt = gain · (reference − "
           "utilisation peak); 0: off, and the lock phase is not kept", "1/s", ge=0, dynamic=True),
+    Param("law_utilisation_proportional", "the lock-utilisation factor is also multiplied by exp(this · (reference "
+          "− utilisation)): stiffer while the lock has margin, softer as it nears its fold; 0: off", ge=0,
+          dynamic=True),
     Param("law_utilisation_reference", "share of the ring's drive capacity the factor steers the utilisation "
           "peak to (the lock breaks at 1)", gt=0, le=1, dynamic=True),
     Param("law_utilisation_time", "averaging time of the float motion demodulated by the ring (its co-rotating "

@@ -204,3 +204,20 @@ def test_the_lock_utilisation_factor_is_bounded_and_off_costs_nothing():
     out, _ = run_lock(off, -math.asin(0.2), 20.0)
     assert off.state.lock_phasor == (0.0, 0.0) and off.state.tilt_stamp is None
     assert out == pytest.approx(BASE.coupling_cc_nominal)
+
+
+@pytest.mark.parametrize("utilisation", [0.5, 0.95])
+def test_the_proportional_utilisation_factor_follows_the_lock_phase_at_once(utilisation):
+    """exp(proportional · (reference − U)): stiffer while the lock has margin, softer near its fold, with no
+    integration (the same U gives the same factor at any time)."""
+    cfg = BASE.replace(law_deficit_gain=0.0, coupling_cc_nominal=0.02, law_deadband=0.0, coupling_cc_max=1.0,
+                       law_utilisation_proportional=2.0, law_utilisation_reference=0.85, law_margin_exponent=0.0)
+    law = CouplingLaw(cfg)
+    _, t = run_lock(law, -math.asin(utilisation), cfg.law_tilt_time + 10.0)
+    u = law.utilisation(-70.0)
+    assert u == pytest.approx(utilisation, abs=0.03)
+    out, _ = run_lock(law, -math.asin(utilisation), 20.0, t0=t)
+    assert law.state.utilisation_factor == 1.0  # no integral part
+    factor = out / cfg.coupling_cc_nominal
+    assert factor == pytest.approx(math.exp(2.0 * (0.85 - law.utilisation(-70.0))), rel=1e-6)
+    assert (factor > 1.0) == (utilisation < 0.85)

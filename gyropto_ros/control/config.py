@@ -49,6 +49,7 @@ class ControllerConfig:
     law_margin_exponent: float  # nominal also scales as (margin / law_margin_reference) ** exponent
     law_tilt_time: float  # [s] time constant of the float-tilt statistics
     law_utilisation_gain: float  # [1/s] d ln(factor)/dt = gain · (reference − utilisation peak); 0: off
+    law_utilisation_proportional: float  # the factor also × exp(this · (reference − utilisation)); 0: off
     law_utilisation_reference: float  # share of the ring's drive capacity the factor aims at (lock breaks at 1)
     law_utilisation_time: float  # [s] averaging of the ring-demodulated float motion
     law_utilisation_release: float  # [s] release time of the utilisation peak tracker

@@ -19,8 +19,9 @@ with the lock margin ``margin = Jp · RMS float tilt / c_g`` (the controller's o
 1 while ``law_margin_exponent`` is 0, before one ``law_tilt_time`` of float data, or without float angles),
 and the lock-utilisation factor ``g``: the float's motion demodulated by the ring angle gives the share ``U``
 of the ring's drive capacity in use (the lock breaks at 1); ``g`` integrates ``law_utilisation_gain ·
-(law_utilisation_reference − peak of U)`` in its logarithm, so it stiffens the coupling while the lock has
-margin and softens it when U nears 1, whatever the plant's Jp and c_g (1 while the gain is 0).
+(law_utilisation_reference − peak of U)`` in its logarithm and is multiplied by ``exp(law_utilisation_proportional
+· (law_utilisation_reference − U))``, so it stiffens the coupling while the lock has margin and softens it when
+U nears 1, whatever the plant's Jp and c_g (1 while both are 0, as configured).
 A play (backlash) operator of half-width ``law_deadband`` holds the target against small wiggles (no
 chattering), the held value is clamped to [coupling_cc_min, coupling_cc_max], and the command follows it at
 most ``coupling_cc_rate_max`` per second. When the estimate is not trusted (slip std above
@@ -78,7 +79,7 @@ class CouplingLaw:
         (``law_margin_exponent`` and ``law_utilisation_gain`` 0) nothing is kept: it costs the measurement
         path nothing."""
         c, s = self.config, self.state
-        if c.law_margin_exponent == 0.0 and c.law_utilisation_gain == 0.0:
+        if c.law_margin_exponent == 0.0 and not self._tracks_lock():
             return
         try:
             pitch, yaw = float(pitch), float(yaw)
@@ -106,11 +107,14 @@ class CouplingLaw:
             ring = float(ring)
         except (TypeError, ValueError):
             return
-        if c.law_utilisation_gain > 0.0 and math.isfinite(ring):
+        if self._tracks_lock() and math.isfinite(ring):
             b = min(dt / c.law_utilisation_time, 1.0)
             cos, sin = math.cos(ring), math.sin(ring)
             zr, zi = s.lock_phasor
             s.lock_phasor = (zr + b * (d1 * cos - d3 * sin - zr), zi + b * (d1 * sin + d3 * cos - zi))
+
+    def _tracks_lock(self) -> bool:
+        return self.config.law_utilisation_gain > 0.0 or self.config.law_utilisation_proportional > 0.0
 
     def utilisation(self, sense: float) -> float:
         """The share of the ring's gyroscopic drive capacity in use (``metrics.lock_utilisation``, online):
@@ -124,27 +128,31 @@ class CouplingLaw:
         return math.copysign(1.0, sense) * zi / size
 
     def _utilisation_factor(self, stamp: float, sense: float) -> float:
-        """The factor on the target that steers the utilisation's peak to ``law_utilisation_reference``:
-        ``d ln(factor)/dt = law_utilisation_gain · (reference − peak)``, the peak tracking the utilisation with
-        an instant attack and a ``law_utilisation_release`` release, within ``[law_utilisation_factor_min,
-        law_utilisation_factor_max]``. 1 while off; held while the utilisation is unknown."""
+        """The factor on the target that steers the utilisation ``U`` toward ``law_utilisation_reference``: an
+        integral part, ``d ln(g)/dt = law_utilisation_gain · (reference − peak)`` with the peak tracking U with
+        an instant attack and a ``law_utilisation_release`` release (held while U is unknown), times a
+        proportional part ``exp(law_utilisation_proportional · (reference − U))`` (1 while U is unknown); the
+        product within ``[law_utilisation_factor_min, law_utilisation_factor_max]``. 1 while both are off."""
         c, s = self.config, self.state
-        if c.law_utilisation_gain == 0.0:
+        if not self._tracks_lock():
             return 1.0
         u = self.utilisation(sense)
+        known = math.isfinite(u)
         last, s.utilisation_stamp = s.utilisation_stamp, stamp
-        if not math.isfinite(u) or last is None or not stamp > last:
+        if c.law_utilisation_gain > 0.0 and known and last is not None and stamp > last:
+            dt = stamp - last
+            peak = s.utilisation_peak
+            if not math.isfinite(peak) or u > peak:
+                peak = u  # instant attack
+            else:
+                peak += min(dt / c.law_utilisation_release, 1.0) * (u - peak)
+            s.utilisation_peak = peak
+            factor = s.utilisation_factor * math.exp(c.law_utilisation_gain * dt * (c.law_utilisation_reference - peak))
+            s.utilisation_factor = min(max(factor, c.law_utilisation_factor_min), c.law_utilisation_factor_max)
+        if c.law_utilisation_proportional == 0.0 or not known:
             return s.utilisation_factor
-        dt = stamp - last
-        peak = s.utilisation_peak
-        if not math.isfinite(peak) or u > peak:
-            peak = u  # instant attack
-        else:
-            peak += min(dt / c.law_utilisation_release, 1.0) * (u - peak)
-        s.utilisation_peak = peak
-        factor = s.utilisation_factor * math.exp(c.law_utilisation_gain * dt * (c.law_utilisation_reference - peak))
-        s.utilisation_factor = min(max(factor, c.law_utilisation_factor_min), c.law_utilisation_factor_max)
-        return s.utilisation_factor
+        now = math.exp(c.law_utilisation_proportional * (c.law_utilisation_reference - u))
+        return min(max(s.utilisation_factor * now, c.law_utilisation_factor_min), c.law_utilisation_factor_max)
 
     def margin(self) -> float:
         """The lock margin ``Jp · Φ / c_g`` [s]: Φ the RMS float tilt [rad] measured in joint_states, Jp and c_g
