@@ -171,7 +171,8 @@ CONTROLLER = (
           "float-tilt statistics are not kept", dynamic=True),
     Param("law_tilt_time", "time constant of the float-tilt statistics", "s", gt=0, dynamic=True),
     Param("law_utilisation_gain", "rate of the lock-utilisation factor: d ln(factor)/dt = gain · (reference − "
-          "utilisation peak); 0: off, and the lock phase is not kept", "1/s", ge=0, dynamic=True),
+          "utilisation peak); 0: off (with law_utilisation_proportional 0 the lock phase is not kept)", "1/s", ge=0,
+          dynamic=True),
     Param("law_utilisation_proportional", "the lock-utilisation factor is also multiplied by exp(this · (reference "
           "− utilisation)): stiffer while the lock has margin, softer as it nears its fold; 0: off", ge=0,
           dynamic=True),

@@ -76,8 +76,8 @@ class CouplingLaw:
         sea-strength signal; their deviations demodulated by the ring, ``(φ1' + i φ3') e^{iψ}``, averaged over
         ``law_utilisation_time``, are the lock's phasor (``utilisation``). Non-finite angles are ignored, as
         are float angles beyond ±π (a rig without float encoders: the factors stay 1). With both factors off
-        (``law_margin_exponent`` and ``law_utilisation_gain`` 0) nothing is kept: it costs the measurement
-        path nothing."""
+        (``law_margin_exponent``, ``law_utilisation_gain`` and ``law_utilisation_proportional`` 0) nothing is
+        kept: it costs the measurement path nothing."""
         c, s = self.config, self.state
         if c.law_margin_exponent == 0.0 and not self._tracks_lock():
             return
