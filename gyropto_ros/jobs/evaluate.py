@@ -643,7 +643,7 @@ def run(args) -> int:
                    command=command)
     print((args.out / "evaluation.md").read_text())
     met = all(s["targets"].get("met") for s in res["summary"].values())
-    print(f"[evaluate] targets {'MET' if met else 'MISSED'} in "
+    print(f"[evaluate] targets {'MET' if met else 'MISSED'}: all four held in "
           f"{sum(bool(s['targets'].get('met')) for s in res['summary'].values())} of {len(res['summary'])} "
           f"cases; outputs in {args.out}")
     return 0 if met else 1
