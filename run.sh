@@ -40,12 +40,11 @@ setup() {
   # Rebuild only when a packaged file changed, came or went since the last build (the stamp lists them). The
   # package's old build and install trees go first: colcon leaves a file deleted from the sources installed,
   # still importable.
-  local packaged
-  packaged="$(find package.xml setup.py setup.cfg resource gyropto_ros config launch -type f \
-              -not -path '*/__pycache__/*' 2>/dev/null | LC_ALL=C sort || true)"
+  local sources=(package.xml setup.py setup.cfg resource gyropto_ros config launch) packaged
+  packaged="$(find "${sources[@]}" -type f -not -path '*/__pycache__/*' 2>/dev/null | LC_ALL=C sort || true)"
   if [ ! -f "$stamps/build" ] || [ ! -f install/setup.bash ] || [ "$packaged" != "$(cat "$stamps/build")" ] || \
-     [ -n "$(find package.xml setup.py setup.cfg resource gyropto_ros config launch -newer "$stamps/build" -type f \
-             -not -path '*/__pycache__/*' 2>/dev/null | head -n 1)" ]; then
+     [ -n "$(find "${sources[@]}" -newer "$stamps/build" -type f -not -path '*/__pycache__/*' 2>/dev/null \
+             | head -n 1)" ]; then
     echo "[setup] colcon build"
     rm -rf build/gyropto_ros install/gyropto_ros
     colcon build --packages-select gyropto_ros --event-handlers console_cohesion- >log/colcon_build.txt 2>&1 \
