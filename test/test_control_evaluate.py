@@ -101,3 +101,19 @@ def test_the_piecewise_bound_reruns_to_its_own_schedule():
     assert len(b["schedule"]) == 2 and set(b["schedule"]) <= set(ev.PIECEWISE_VALUES)
     again = run_policy(Run(Sea(0.5, 2.05, 313), CASES[0], "schedule", schedule=tuple(b["schedule"]), duration=40.0))
     assert again["net_power"] == pytest.approx(b["net_power"])
+
+
+def test_the_sync_first_pick_takes_the_most_energy_among_the_values_that_keep_the_band():
+    candidates = [(1.0, 10.0, 0.005), (0.97, 12.0, 0.01), (0.80, 20.0, 0.1), (0.0, 30.0, 0.052)]
+    assert ev.pick(candidates, sync_first=False) == 0.052  # energy alone
+    assert ev.pick(candidates, sync_first=True) == 0.01  # within SYNC_FIRST_SLACK of the best share, most energy
+    assert ev.pick([(0.5, 1.0, 0.005), (0.2, 9.0, 0.02)], sync_first=True) == 0.005
+
+
+def test_the_sync_first_bound_keeps_the_band_at_least_as_well_and_reruns_to_its_schedule():
+    sea = Sea(0.6, 2.05, 318)  # a sea where the energy bound leaves the band for power
+    energy, sync = (ev.piecewise_bound(sea, CASES[0], 60.0, sync_first=f) for f in (False, True))
+    assert sync["policy"] == "sync-first bound" and len(sync["schedule"]) == 3
+    assert sync["retention"] >= energy["retention"] - 0.05 and sync["net_power"] <= energy["net_power"] + 1e-9
+    again = run_policy(Run(sea, CASES[0], "sync schedule", schedule=tuple(sync["schedule"]), duration=60.0))
+    assert again["net_power"] == pytest.approx(sync["net_power"])

@@ -15,7 +15,8 @@ against the best that hindsight allows:
 - **Policies.** The law (the pure ``control.Controller`` on the simulated encoder angles, as the node runs
   it); fixed c_c at each of ``FIXED_SWEEP``; the hindsight bounds, with the sea known: the best constant
   per sea (the fixed run of highest net power), and a piecewise-constant schedule over ``SEGMENT`` s
-  segments found by a greedy search (``piecewise_bound``).
+  segments found by a greedy search (``piecewise_bound``): by energy alone, and sync first (the most energy
+  among the values that keep the ring in the band about as well as the best of them, ``SYNC_FIRST_SLACK``).
 - **Metrics** over t ≥ ``SKIP``: sync retention (``gyropto_ros.metrics``: the 10 s mean of |ψ̇| within
   ±25 % of ω0); the lock view (``locked``: that mean at or above the band's lower edge, a lock above the band
   counting as success); **net power** [W]: the mean generator power plus the change of the kinetic
@@ -26,7 +27,8 @@ against the best that hindsight allows:
   retention, mean net power); its mean retention is ≥ the best fixed c_c's + 0.05 at no less mean power
   (best = highest mean retention); it is dominated (a fixed c_c at least as good on both) in at most 3 of
   the 25 held-out seas (scaled to the case's number of seas); its mean power is ≥ 90 % of the piecewise
-  bound's at equal or better mean retention.
+  bound's at equal or better mean retention. Reported beside them, not a target: the law's power against
+  the sync-first bound's.
 
 Every number of the device, the sensors, the start and the control rate comes from the configuration
 (``config/gyropto.yaml``, ``sim.yaml``, ``controller.yaml``).
@@ -53,6 +55,9 @@ SEGMENT = 20.0  # [s] segment of the piecewise-constant hindsight schedule
 LOOKAHEAD = 20.0  # [s] the greedy search scores each segment's value over the segment and this long after
 FIXED_SWEEP = (0.005, 0.006, 0.0075, 0.009, 0.01, 0.0125, 0.015, 0.02, 0.025, 0.03, 0.052, 0.1)  # [N m s]
 PIECEWISE_VALUES = (0.005, 0.0075, 0.01, 0.015, 0.02, 0.03, 0.052, 0.1)  # [N m s] candidates per segment
+SYNC_FIRST_SLACK = 0.05  # the sync-first bound takes the most energy among the values whose in-band share of
+#                          a segment and its lookahead is within this of the best value's
+BOUNDS = {"schedule": "piecewise bound", "sync schedule": "sync-first bound"}  # policy → label
 GAMMA = 3.3
 RAMP = 10.0  # [s] cosine ramp of the seas
 GRAVITY = 9.81  # [m/s²]
@@ -143,15 +148,15 @@ CASES = (Mismatch("nominal"),
 class Run:
     sea: Sea
     case: Mismatch
-    policy: str  # "law" | "fixed" | "schedule"
+    policy: str  # "law" | "fixed" | "schedule" | "sync schedule" (the two bounds' schedules)
     coupling_cc: float = 0.0  # the fixed value
-    schedule: tuple = ()  # the applied c_c per SEGMENT (policy "schedule")
+    schedule: tuple = ()  # the applied c_c per SEGMENT (the schedules)
     duration: float = 120.0
     overrides: tuple = ()  # (key, value) pairs on the controller configuration (tuning)
 
     @property
     def label(self) -> str:
-        return {"law": "law", "schedule": "piecewise bound"}.get(self.policy, f"fixed {self.coupling_cc:g}")
+        return {"law": "law", **BOUNDS}.get(self.policy, f"fixed {self.coupling_cc:g}")
 
 
 # ---- model assembly ----------------------------------------------------------------------------------------
@@ -221,7 +226,7 @@ def simulate_run(run: Run):
         result = simulate(model, excitation, run.duration, period, coupling_cc=model.device.coupling_cc,
                           controller=_law(run, sim, period), x0=x0, step=sim.physics_step)
     else:
-        values = (run.schedule if run.policy == "schedule" else (run.coupling_cc,))
+        values = (run.schedule if run.policy in BOUNDS else (run.coupling_cc,))
         gain = run.case.driver_gain if run.policy == "fixed" else 1.0  # a schedule is of applied values
         t, states, ccs = _open_loop(model, excitation, x0, run.duration, [gain * v for v in values], period,
                                     sim.physics_step)
@@ -238,7 +243,7 @@ def run_policy(run: Run) -> dict:
     out = metrics(result, spectrum, omega0)
     out.update(sea=run.sea.label, hs=run.sea.hs, tp=run.sea.tp, seed=run.sea.seed, steepness=run.sea.steepness,
                case=run.case.name, policy=run.label, seconds=time.perf_counter() - t0)
-    if run.policy == "schedule":
+    if run.policy in BOUNDS:
         out["schedule"] = list(run.schedule)
     every = max(1, int(round(0.5 / period)))
     out["trace_t"] = result.t[::every].tolist()
@@ -322,46 +327,69 @@ def metrics(result, spectrum, omega0: float) -> dict:
 
 
 # ---- hindsight -------------------------------------------------------------------------------------------
-def piecewise_bound(sea: Sea, case: Mismatch, duration: float, values=PIECEWISE_VALUES) -> dict:
-    """The hindsight piecewise-constant schedule: greedily, segment by segment (``SEGMENT`` s), the applied
-    c_c of ``values`` whose run from the state the schedule so far reached gives the most net energy over the
-    segment and the ``LOOKAHEAD`` s after it (holding the same value), with the sea known. Returns the
-    schedule's run (``run_policy`` of policy "schedule") and the search's cost."""
+def piecewise_bound(sea: Sea, case: Mismatch, duration: float, sync_first: bool = False,
+                    values=PIECEWISE_VALUES) -> dict:
+    """The hindsight piecewise-constant schedule: greedily, segment by segment (``SEGMENT`` s), an applied c_c
+    of ``values`` chosen from the runs of each over the segment and the ``LOOKAHEAD`` s after it (holding the
+    same value), from the state the schedule so far reached, with the sea known: the one of most net energy,
+    or with ``sync_first`` the one of most net energy among those whose share of that time in the band
+    (``metrics.sync_mask`` on the schedule's ring speed so far and the candidate's) is within
+    ``SYNC_FIRST_SLACK`` of the best candidate's (``pick``). Returns the schedule's run (``run_policy`` of
+    policy "schedule" or "sync schedule") and the search's cost."""
+    from gyropto_ros.metrics import SYNC_WINDOW, sync_mask
     from gyropto_ros.model.integrator import Stepper
 
     t0 = time.perf_counter()
     plant, sim = assemble(case.plant)
     model, period = plant.model, sim.control_period
     spectrum, excitation = _excitation(sea, plant.hydro, duration)
-    x = plant.seed_state(float(spectrum.peak_frequency))
+    omega0 = float(spectrum.peak_frequency)
+    x = plant.seed_state(omega0)
     n_sub = max(1, int(math.ceil(period / sim.physics_step - 1e-9)))
     stepper = Stepper(model, period / n_sub)
+    keep = int(math.ceil(SYNC_WINDOW / period)) + 1  # the ring-speed history the band test needs
+    history = model.joint_velocities(x[None, :])[:, 2]  # ψ̇ at the control instants so far, up to now (≤ keep)
     schedule = []
     n_segments = int(math.ceil(duration / SEGMENT - 1e-9))
     for k in range(n_segments):
         start = k * SEGMENT
         length = min(SEGMENT, duration - start)
         horizon = length + min(LOOKAHEAD, duration - start - length) if k < n_segments - 1 else length
-        best = None
+        candidates = []
         for cc in values:
-            rec, x_end, _ = stepper.run(start, x, horizon, cc, excitation, record_every=n_sub)
+            rec, _, _ = stepper.run(start, x, horizon, cc, excitation, record_every=n_sub)
             states = np.vstack([x[None, :], rec])
             power = model.generator_power(states)
             energy = float(np.sum(0.5 * (power[1:] + power[:-1])) * period)
             energy += float(spin_energy(model, states[-1:])[0] - spin_energy(model, states[:1])[0])
-            if best is None or energy > best[0]:
-                best = (energy, cc)
-        schedule.append(best[1])
-        x = stepper.run(start, x, length, best[1], excitation, record_every=0)[1]
-    out = run_policy(Run(sea, case, "schedule", schedule=tuple(schedule), duration=duration))
+            share = 1.0
+            if sync_first:  # the band test on the trailing mean of ψ̇, the schedule's history before the candidate's
+                ring = np.concatenate([history, model.joint_velocities(rec)[:, 2]])
+                share = float(np.mean(sync_mask(period * np.arange(len(ring)), ring, omega0)[len(history):]))
+            candidates.append((share, energy, cc))
+        best = pick(candidates, sync_first)
+        schedule.append(best)
+        rec, x, _ = stepper.run(start, x, length, best, excitation, record_every=n_sub)
+        history = np.concatenate([history, model.joint_velocities(rec)[:, 2]])[-keep:]
+    policy = "sync schedule" if sync_first else "schedule"
+    out = run_policy(Run(sea, case, policy, schedule=tuple(schedule), duration=duration))
     out["seconds"] = time.perf_counter() - t0
     return out
+
+
+def pick(candidates: list[tuple[float, float, float]], sync_first: bool) -> float:
+    """The c_c of ``candidates`` ((in-band share, net energy, c_c) each): the most energy, or with
+    ``sync_first`` the most energy among those whose share is within ``SYNC_FIRST_SLACK`` of the best share."""
+    if sync_first:
+        top = max(share for share, _, _ in candidates)
+        candidates = [c for c in candidates if c[0] >= top - SYNC_FIRST_SLACK]
+    return max(candidates, key=lambda c: c[1])[2]
 
 
 # ---- the protocol ------------------------------------------------------------------------------------------
 def _job(item):
     kind, arg = item
-    return piecewise_bound(*arg) if kind == "bound" else run_policy(arg)
+    return piecewise_bound(*arg) if kind == "bound" else run_policy(arg)  # arg: (sea, case, duration, sync_first)
 
 
 def jobs(seas, case: Mismatch, duration: float, bounds: bool, overrides=(), fixed=FIXED_SWEEP) -> list:
@@ -371,7 +399,7 @@ def jobs(seas, case: Mismatch, duration: float, bounds: bool, overrides=(), fixe
         if case.noise == 1.0 and case.jitter == 0.0 and case.drop == 0.0 or case.name == "nominal":
             out += [("run", Run(sea, case, "fixed", cc, duration=duration)) for cc in fixed]
             if bounds and case.driver_gain == 1.0:
-                out.append(("bound", (sea, case, duration)))
+                out += [("bound", (sea, case, duration, sync_first)) for sync_first in (False, True)]
     return out
 
 
@@ -405,7 +433,7 @@ def summarize(results: list[dict], n_reference_seas: int = 25) -> dict:
         by_sea = {s: {r["policy"]: r for r in rs if r["sea"] == s} for s in seas}
         fixed = sorted({r["policy"] for r in rs if r["policy"].startswith("fixed")}, key=lambda p: float(p.split()[1]))
         table = {}
-        for p in ["law"] + fixed + ["piecewise bound"]:
+        for p in ["law"] + fixed + list(BOUNDS.values()):
             prs = [by_sea[s][p] for s in seas if p in by_sea[s]]
             if len(prs) == len(seas):
                 table[p] = _aggregate(prs)
@@ -467,6 +495,11 @@ def targets(table: dict, fixed: list[str], n_dominated: int, n_seas: int, n_refe
         out["retention_vs_bound"] = law["retention"] - bound["retention"]
         out["within_90_percent_of_bound"] = (out["power_fraction_of_bound"] >= 0.9
                                              and law["retention"] >= bound["retention"])
+    sync_bound = table.get("sync-first bound")
+    if sync_bound:  # reported, not a target
+        out["power_fraction_of_sync_bound"] = (law["net_power"] / sync_bound["net_power"]
+                                               if sync_bound["net_power"] > 0 else math.inf)
+        out["retention_vs_sync_bound"] = law["retention"] - sync_bound["retention"]
     keys = ["not_dominated_on_aggregate", "beats_best_fixed_by_0.05", "dominated_in_few_seas"]
     keys += ["within_90_percent_of_bound"] if bound else []
     out["met"] = all(out[k] for k in keys)
@@ -522,6 +555,9 @@ def _target_lines(t: dict, n: int) -> list[str]:
                    f"{yes[t['within_90_percent_of_bound']]} ({100 * t['power_fraction_of_bound']:.1f} %, "
                    f"Δretention {t['retention_vs_bound']:+.3f})")
     out.append(f"- **targets {'MET' if t['met'] else 'MISSED'}**")
+    if "power_fraction_of_sync_bound" in t:
+        out.append(f"- beside them: net power {100 * t['power_fraction_of_sync_bound']:.1f} % of the sync-first "
+                   f"bound's (Δretention {t['retention_vs_sync_bound']:+.3f})")
     return out
 
 
@@ -541,7 +577,8 @@ def plot(summary: dict, out: Path) -> list[Path]:
         for p, v in fx:
             ax.annotate(p.split()[1], (v["retention"], v["net_power"]), textcoords="offset points",
                         xytext=(4, 3), fontsize=7)
-        for p, m, c in (("best constant", "s", "C1"), ("piecewise bound", "D", "C2"), ("law", "*", "C3")):
+        for p, m, c in (("best constant", "s", "C1"), ("piecewise bound", "D", "C2"), ("sync-first bound", "P", "C4"),
+                        ("law", "*", "C3")):
             if p in s["table"]:
                 v = s["table"][p]
                 ax.plot(v["retention"], v["net_power"], m, color=c, ms=14 if p == "law" else 8, label=p)
