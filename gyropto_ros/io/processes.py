@@ -15,6 +15,13 @@ from typing import Callable, Iterable, Mapping
 PACKAGE = "gyropto_ros"
 
 
+def take_signals(signals: Iterable[int], handler) -> dict:
+    """Install ``handler`` for each of ``signals``, except a SIGHUP that the process was started to ignore
+    (``nohup``: it stays ignored). Returns the previous handlers of the signals taken."""
+    ignored_hangup = signal.getsignal(signal.SIGHUP) == signal.SIG_IGN
+    return {s: signal.signal(s, handler) for s in signals if not (s == signal.SIGHUP and ignored_hangup)}
+
+
 def executable(name: str) -> Path:
     """``<prefix>/lib/gyropto_ros/<name>`` through the ament index, exactly as ``ros2 run`` does."""
     from ament_index_python.packages import PackageNotFoundError, get_package_prefix

@@ -21,6 +21,8 @@ import threading
 
 from rclpy.executors import ExternalShutdownException
 
+from gyropto_ros.io.processes import take_signals
+
 SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 _WAKE = b"\0"  # written by ``close`` to end the relay thread (no signal has number 0)
 
@@ -43,9 +45,7 @@ class StopRequest:
         self._relay: threading.Thread | None = None
         self._read_fd, self._write_fd = os.pipe()
         os.set_blocking(self._write_fd, False)
-        ignored_hangup = signal.getsignal(signal.SIGHUP) == signal.SIG_IGN  # nohup: it stays ignored
-        self._previous = {s: signal.signal(s, self._on_signal) for s in SIGNALS
-                          if not (s == signal.SIGHUP and ignored_hangup)}
+        self._previous = take_signals(SIGNALS, self._on_signal)  # a SIGHUP ignored under nohup stays ignored
         self._previous_wakeup = signal.set_wakeup_fd(self._write_fd, warn_on_full_buffer=False)
 
     @property

@@ -369,8 +369,9 @@ def piecewise_bound(sea: Sea, case: Mismatch, duration: float, sync_first: bool 
             candidates.append((share, energy, cc))
         best = pick(candidates, sync_first)
         schedule.append(best)
-        rec, x, _ = stepper.run(start, x, length, best, excitation, record_every=n_sub)
-        history = np.concatenate([history, model.joint_velocities(rec)[:, 2]])[-keep:]
+        rec, x, _ = stepper.run(start, x, length, best, excitation, record_every=n_sub if sync_first else 0)
+        if sync_first:
+            history = np.concatenate([history, model.joint_velocities(rec)[:, 2]])[-keep:]
     policy = "sync schedule" if sync_first else "schedule"
     out = run_policy(Run(sea, case, policy, schedule=tuple(schedule), duration=duration))
     out["seconds"] = time.perf_counter() - t0

@@ -30,6 +30,7 @@ import traceback
 import uuid
 from pathlib import Path
 
+from gyropto_ros.io.processes import take_signals  # rclpy-free: the same rule as io.stop's StopRequest
 from gyropto_ros.jobs.sweep_cell import (
     Cell,
     SweepConfig,
@@ -190,10 +191,7 @@ def _take_stop_signals() -> dict:
     """SIGTERM (systemd, kill, a batch scheduler) and SIGHUP (the terminal or ssh session going away) end the
     sweep as Ctrl-C does, instead of at once with the cluster's processes left to themselves. A SIGHUP that
     the process was started to ignore (``nohup``) stays ignored. Returns the previous handlers."""
-    taken = [signal.SIGTERM]
-    if signal.getsignal(signal.SIGHUP) != signal.SIG_IGN:
-        taken.append(signal.SIGHUP)
-    return {s: signal.signal(s, _stop_on_signal) for s in taken}
+    return take_signals((signal.SIGTERM, signal.SIGHUP), _stop_on_signal)
 
 
 def close_client(client, own_cluster: bool, quiet: bool = False) -> None:
