@@ -103,6 +103,19 @@ def test_the_piecewise_bound_reruns_to_its_own_schedule():
     assert again["net_power"] == pytest.approx(b["net_power"])
 
 
+def test_a_search_that_predicts_with_a_wrong_model_still_advances_on_the_true_plant():
+    sea, light = Sea(0.5, 2.05, 313), CASES[4]  # the Jp -20 % plant
+    assert light.plant == (("inertia_flywheel_polar", 0.8),)
+    own = ev.piecewise_bound(sea, light, 40.0, sync_first=True)
+    same = ev.piecewise_bound(sea, light, 40.0, sync_first=True, predict_plant=light.plant)
+    assert same["schedule"] == own["schedule"]
+    nominal = ev.piecewise_bound(sea, CASES[0], 40.0, sync_first=True)["schedule"]
+    guessed = ev.piecewise_bound(sea, light, 40.0, sync_first=True, predict_plant=())["schedule"]  # nominal model
+    # the same start state, so the first choice is the nominal search's; the second is made from the light
+    # plant's state after the first segment, which the nominal search never reaches
+    assert guessed[0] == nominal[0] and guessed != nominal and guessed != own["schedule"]
+
+
 def test_the_sync_first_pick_takes_the_most_energy_among_the_values_that_keep_the_band():
     candidates = [(1.0, 10.0, 0.005), (0.97, 12.0, 0.01), (0.80, 20.0, 0.1), (0.0, 30.0, 0.052)]
     assert ev.pick(candidates, sync_first=False) == 0.052  # energy alone

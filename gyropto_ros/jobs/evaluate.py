@@ -328,14 +328,16 @@ def metrics(result, spectrum, omega0: float) -> dict:
 
 # ---- hindsight -------------------------------------------------------------------------------------------
 def piecewise_bound(sea: Sea, case: Mismatch, duration: float, sync_first: bool = False,
-                    values=PIECEWISE_VALUES) -> dict:
+                    values=PIECEWISE_VALUES, predict_plant: tuple | None = None) -> dict:
     """The hindsight piecewise-constant schedule: greedily, segment by segment (``SEGMENT`` s), an applied c_c
     of ``values`` chosen from the runs of each over the segment and the ``LOOKAHEAD`` s after it (holding the
     same value), from the state the schedule so far reached, with the sea known: the one of most net energy,
     or with ``sync_first`` the one of most net energy among those whose share of that time in the band
     (``metrics.sync_mask`` on the schedule's ring speed so far and the candidate's) is within
-    ``SYNC_FIRST_SLACK`` of the best candidate's (``pick``). Returns the schedule's run (``run_policy`` of
-    policy "schedule" or "sync schedule") and the search's cost."""
+    ``SYNC_FIRST_SLACK`` of the best candidate's (``pick``). The candidates are run on the case's own plant
+    (hindsight), or on ``predict_plant`` ((key, factor) pairs as ``Mismatch.plant``: a search that predicts with
+    a wrong model, from the true state) while the schedule advances on the case's. Returns the schedule's run
+    (``run_policy`` of policy "schedule" or "sync schedule") and the search's cost."""
     from gyropto_ros.metrics import SYNC_WINDOW, sync_mask
     from gyropto_ros.model.integrator import Stepper
 
@@ -347,6 +349,11 @@ def piecewise_bound(sea: Sea, case: Mismatch, duration: float, sync_first: bool 
     x = plant.seed_state(omega0)
     n_sub = max(1, int(math.ceil(period / sim.physics_step - 1e-9)))
     stepper = Stepper(model, period / n_sub)
+    if predict_plant is None or tuple(predict_plant) == tuple(case.plant):
+        predictor, guess = stepper, model
+    else:
+        guess = assemble(tuple(predict_plant))[0].model
+        predictor = Stepper(guess, period / n_sub)
     keep = int(math.ceil(SYNC_WINDOW / period)) + 1  # the ring-speed history the band test needs
     history = model.joint_velocities(x[None, :])[:, 2]  # ψ̇ at the control instants so far, up to now (≤ keep)
     schedule = []
@@ -357,14 +364,14 @@ def piecewise_bound(sea: Sea, case: Mismatch, duration: float, sync_first: bool 
         horizon = length + min(LOOKAHEAD, duration - start - length) if k < n_segments - 1 else length
         candidates = []
         for cc in values:
-            rec, _, _ = stepper.run(start, x, horizon, cc, excitation, record_every=n_sub)
+            rec, _, _ = predictor.run(start, x, horizon, cc, excitation, record_every=n_sub)
             states = np.vstack([x[None, :], rec])
-            power = model.generator_power(states)
+            power = guess.generator_power(states)
             energy = float(np.sum(0.5 * (power[1:] + power[:-1])) * period)
-            energy += float(spin_energy(model, states[-1:])[0] - spin_energy(model, states[:1])[0])
+            energy += float(spin_energy(guess, states[-1:])[0] - spin_energy(guess, states[:1])[0])
             share = 1.0
             if sync_first:  # the band test on the trailing mean of ψ̇, the schedule's history before the candidate's
-                ring = np.concatenate([history, model.joint_velocities(rec)[:, 2]])
+                ring = np.concatenate([history, guess.joint_velocities(rec)[:, 2]])
                 share = float(np.mean(sync_mask(period * np.arange(len(ring)), ring, omega0)[len(history):]))
             candidates.append((share, energy, cc))
         best = pick(candidates, sync_first)
