@@ -33,6 +33,9 @@
                                      #     placeholder Jp, c_g: median 23 s on the tuning seas; re-measure on a rig)
     law_margin_exponent: 2.0         # nominal also scales as (lock margin / reference) ** exponent (0 = off)
     law_tilt_time: 10.0              # [s] time constant of the float-tilt statistics
+    law_identify_window: 2.0         # [s] online identification of Jp and c_g for the lock margin; 0 = off
+    law_identify_memory: 120.0       # [s] its forgetting time constant
+    law_identify_min_time: 20.0      # [s] of data before the identified Jp/c_g is used
     law_utilisation_gain: 0.0        # [1/s] lock-utilisation factor: d ln(factor)/dt = gain · (reference − peak); 0 = off
     law_utilisation_proportional: 0.0  # lock-utilisation factor also × exp(this · (reference − utilisation)); 0 = off
     law_utilisation_reference: 0.85  # share of the ring's drive capacity aimed at (the lock breaks at 1)

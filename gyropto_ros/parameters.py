@@ -170,6 +170,13 @@ CONTROLLER = (
     Param("law_margin_exponent", "the nominal also scales as (lock margin / reference) ** exponent; 0: off, and the "
           "float-tilt statistics are not kept", dynamic=True),
     Param("law_tilt_time", "time constant of the float-tilt statistics", "s", gt=0, dynamic=True),
+    Param("law_identify_window", "window of the online identification of Jp and c_g from the encoders (the "
+          "flywheel's equation integrated over it); the lock margin then uses the identified Jp/c_g; 0: off (the "
+          "configured inertia_flywheel_polar and generator_cg)", "s", ge=0, le=60, dynamic=True),
+    Param("law_identify_memory", "forgetting time constant of the identification's least squares", "s", gt=0,
+          dynamic=True),
+    Param("law_identify_min_time", "windows' length behind the identification before its Jp/c_g is used (and "
+          "only within 1/2–2 × the configured ratio)", "s", ge=0, dynamic=True),
     Param("law_utilisation_gain", "rate of the lock-utilisation factor: d ln(factor)/dt = gain · (reference − "
           "utilisation peak); 0: off (with law_utilisation_proportional 0 the lock phase is not kept)", "1/s", ge=0,
           dynamic=True),

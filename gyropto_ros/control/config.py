@@ -48,6 +48,9 @@ class ControllerConfig:
     law_margin_reference: float  # [s] lock margin Jp·Φ/ĉ_g at which the margin factor is 1
     law_margin_exponent: float  # nominal also scales as (margin / law_margin_reference) ** exponent
     law_tilt_time: float  # [s] time constant of the float-tilt statistics
+    law_identify_window: float  # [s] window of the online (Jp, c_g) identification; 0: off (the margin uses Jp, c_g)
+    law_identify_memory: float  # [s] forgetting time constant of the identification
+    law_identify_min_time: float  # [s] of windows before the identified Jp/c_g is used
     law_utilisation_gain: float  # [1/s] d ln(factor)/dt = gain · (reference − utilisation peak); 0: off
     law_utilisation_proportional: float  # the factor also × exp(this · (reference − utilisation)); 0: off
     law_utilisation_reference: float  # share of the ring's drive capacity the factor aims at (lock breaks at 1)

@@ -162,6 +162,10 @@ class Controller:
             note = "measurements resumed" + (f"; {note}" if note else "")
         estimate = self.estimator.estimate()
         self.law.observe_float(stamp, positions[0], positions[1], positions[2])  # float_pitch, float_yaw, ring
+        if use[0] and use[1] and not why:
+            self.law.observe_plant(stamp, positions, applied)
+        else:
+            self.law.identifier.break_stream()
         target = self.law.target(stamp, estimate)
         trusted = self._trusted(estimate)
         if trusted:

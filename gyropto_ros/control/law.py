@@ -15,7 +15,8 @@ is the slip ratio beyond the steady-state one. The raw target is
                                  · (margin/law_margin_reference)^law_margin_exponent · g
                                  · (1 + law_deficit_gain · e + law_deviation_gain · |e| + law_slip_gain · r)
 
-with the lock margin ``margin = Jp · RMS float tilt / c_g`` (the controller's own Jp and c_g; the factor is
+with the lock margin ``margin = Jp · RMS float tilt / c_g`` (the controller's own Jp and c_g, or with
+``law_identify_window`` > 0 their ratio identified online from the encoders, ``identify.py``; the factor is
 1 while ``law_margin_exponent`` is 0, before one ``law_tilt_time`` of float data, or without float angles),
 and the lock-utilisation factor ``g``: the float's motion demodulated by the ring angle gives the share ``U``
 of the ring's drive capacity in use (the lock breaks at 1); ``g`` integrates ``law_utilisation_gain ·
@@ -36,6 +37,9 @@ from dataclasses import dataclass, field
 
 from gyropto_ros.control.config import ControllerConfig
 from gyropto_ros.control.estimator import Estimate
+from gyropto_ros.control.identify import PlantIdentifier
+
+IDENTIFIED_RANGE = (0.5, 2.0)  # an identified Jp/c_g is used only within this factor of the configured one
 
 
 @dataclass
@@ -61,11 +65,13 @@ class CouplingLaw:
     def __init__(self, config: ControllerConfig):
         self.config = config
         self.state = LawState()
+        self.identifier = PlantIdentifier(config.law_identify_window or 1.0, config.law_identify_memory)
 
     def reset(self) -> None:
         """Forget the speed filters (after an estimator re-initialisation); the held target and the float's
         motion statistics are kept."""
         s = self.state
+        self.identifier.break_stream()
         self.state = LawState(held=s.held, tilt_stamp=s.tilt_stamp, tilt_mean=s.tilt_mean, tilt_square=s.tilt_square,
                               tilt_weight=s.tilt_weight, lock_phasor=s.lock_phasor,
                               utilisation_peak=s.utilisation_peak, utilisation_factor=s.utilisation_factor)
@@ -154,15 +160,41 @@ class CouplingLaw:
         now = math.exp(c.law_utilisation_proportional * (c.law_utilisation_reference - u))
         return min(max(s.utilisation_factor * now, c.law_utilisation_factor_min), c.law_utilisation_factor_max)
 
+    def observe_plant(self, stamp: float, positions, applied: float) -> None:
+        """Feed an accepted sample (all five angles, contract order, and the c_c in effect up to it) to the
+        plant identification; nothing is kept while ``law_identify_window`` is 0."""
+        c, ident = self.config, self.identifier
+        if c.law_identify_window == 0.0:
+            return
+        if (ident.window, ident.memory) != (c.law_identify_window, c.law_identify_memory):  # set at run time
+            ident.window, ident.memory = c.law_identify_window, c.law_identify_memory
+        if not all(abs(float(a)) <= 1.0e9 for a in positions[:5]):  # NaN or no float encoders: no row
+            ident.break_stream()
+            return
+        ident.observe(stamp, positions, applied)
+
+    def lever(self) -> float:
+        """Jp / c_g [s] of the lock margin: identified (``observe_plant``) once ``law_identify_min_time`` of
+        windows is behind it and within ``IDENTIFIED_RANGE`` of the configured ratio, else the configured."""
+        c = self.config
+        configured = c.inertia_flywheel_polar / c.generator_cg
+        if c.law_identify_window == 0.0 or self.identifier.weight < c.law_identify_min_time:
+            return configured
+        found = self.identifier.estimate()
+        if found is None or not found[1] > 0.0:
+            return configured
+        ratio = found[0] / found[1]
+        return ratio if IDENTIFIED_RANGE[0] <= ratio / configured <= IDENTIFIED_RANGE[1] else configured
+
     def margin(self) -> float:
-        """The lock margin ``Jp · Φ / c_g`` [s]: Φ the RMS float tilt [rad] measured in joint_states, Jp and c_g
-        the controller's own rig numbers. The ring locks while ``N c_g ≤ Jp ω0 Φc`` (the averaged ring
-        equation): the margin grows with the sea's drive and the flywheel and shrinks with the load. NaN
-        before one ``law_tilt_time`` of float data."""
+        """The lock margin ``Jp · Φ / c_g`` [s]: Φ the RMS float tilt [rad] measured in joint_states, Jp / c_g
+        the controller's own rig numbers or their identified ratio (``lever``). The ring locks while
+        ``N c_g ≤ Jp ω0 Φc`` (the averaged ring equation): the margin grows with the sea's drive and the
+        flywheel and shrinks with the load. NaN before one ``law_tilt_time`` of float data."""
         c, s = self.config, self.state
         if not math.isfinite(s.tilt_square) or s.tilt_weight < c.law_tilt_time:
             return float("nan")
-        return c.inertia_flywheel_polar * math.sqrt(max(s.tilt_square, 0.0)) / c.generator_cg
+        return self.lever() * math.sqrt(max(s.tilt_square, 0.0))
 
     def margin_factor(self) -> float:
         """(margin / ``law_margin_reference``) ** ``law_margin_exponent`` (the target's clamp to the coupling's
@@ -204,7 +236,8 @@ class CouplingLaw:
         raw = c.coupling_cc_nominal * scale * (1.0 + c.law_deficit_gain * deficit + c.law_deviation_gain * abs(deficit)
                                        + c.law_slip_gain * excess)
         s.terms = {"trusted": True, "deficit": deficit, "slip_excess": excess, "speed_scale": scale,
-                   "margin_factor": margin, "utilisation_factor": lock, "raw_target": raw}
+                   "margin_factor": margin, "margin_lever": self.lever(), "utilisation_factor": lock,
+                   "raw_target": raw}
         return self._play(raw)
 
     def _play(self, raw: float) -> float:

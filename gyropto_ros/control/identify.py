@@ -1,0 +1,101 @@
+"""Online identification of the flywheel's inertia Jp and the generator's c_g from the encoders
+(docs/control.md §2, "the plant identified").
+
+The flywheel's equation of motion (docs/model.md; ϑ measured relative to the ring frame about the spin axis,
+u = φ̇1 sinψ + φ̇3 cosψ the float's angular velocity along that axis, θ = N ψ the spin axis):
+
+    Jp · d(ϑ̇ + u)/dt = −c_g ϑ̇ − c_c (ϑ̇ − θ̇)
+
+integrated over a window [a, b]:
+
+    Jp · Δ(ϑ̇ + u) + c_g · Δϑ = −∫ c_c d(ϑ − θ)
+
+is linear in (Jp, c_g), with c_c the command in effect over each sample interval. Every angle is measured
+(float pitch and yaw, ring, spin axis, flywheel); the rates at the window's ends are central differences over
+``HALF_SPAN`` samples each side, so the identification runs ``HALF_SPAN`` samples behind the stream. Each
+window adds one row to least-squares normal equations that forget with time constant ``memory``. The float's
+term u (the gyroscopic torque on the flywheel) is what makes this work: a steady balance without it,
+c_c |slip| = c_g |ϑ̇|, gave c_g 40–150 % high.
+
+A miscalibrated coupling driver (applied c_c = g × command) scales both estimates by 1/g and leaves their ratio
+Jp/c_g, the one the lock margin uses, unchanged.
+"""
+
+from __future__ import annotations
+
+import math
+
+from gyropto_ros.control.health import wrap_angle
+
+HALF_SPAN = 2  # samples each side of a central difference
+MAX_GAP = 0.05  # [s] a longer gap between samples restarts the stream (an angle could have wrapped unseen)
+MIN_INDEPENDENCE = 1e-3  # 1 − ρ² of the two regressors below this: the rows do not separate Jp from c_g
+
+
+class PlantIdentifier:
+    """Least-squares (Jp, c_g) from windows of ``window`` s, forgetting with time constant ``memory`` s."""
+
+    def __init__(self, window: float, memory: float):
+        self.window, self.memory = float(window), float(memory)
+        self.a00 = self.a01 = self.a11 = self.b0 = self.b1 = 0.0  # normal equations
+        self.weight = 0.0  # [s] of windows behind them (forgotten alike)
+        self.break_stream()
+
+    def break_stream(self) -> None:
+        """Forget the samples in flight (a time jump, a fault, a reset); the normal equations are kept."""
+        self.samples = []  # (stamp, pitch, yaw, ring, spin axis unwrapped, flywheel unwrapped, c_c) of the last few
+        self.last_raw = None  # (spin axis, flywheel) as reported, for unwrapping
+        self.unwrapped = (0.0, 0.0)
+        self.slip_work = 0.0  # Σ c_c Δ(ϑ − θ) along the stream at its middle sample [N m s · rad]
+        self.start = None  # (stamp, ϑ̇ + u, ϑ, slip_work) at the open window's start
+
+    def observe(self, stamp: float, positions, applied: float) -> None:
+        """One accepted sample: ``positions`` in contract order (φ1, φ3, ψ, θ, ϑ) [rad] at ``stamp`` [s] and the
+        c_c [N m s] in effect over the interval that ends at it."""
+        spin, fly = float(positions[3]), float(positions[4])
+        samples = self.samples
+        if samples and not 0.0 < stamp - samples[-1][0] <= MAX_GAP:
+            self.break_stream()
+            samples = self.samples
+        if self.last_raw is None:
+            self.unwrapped = (spin, fly)
+        else:
+            self.unwrapped = (self.unwrapped[0] + wrap_angle(spin - self.last_raw[0]),
+                              self.unwrapped[1] + wrap_angle(fly - self.last_raw[1]))
+        self.last_raw = (spin, fly)
+        samples.append((stamp, float(positions[0]), float(positions[1]), float(positions[2]), self.unwrapped[0],
+                        self.unwrapped[1], float(applied)))
+        span = 2 * HALF_SPAN + 1
+        if len(samples) < span:
+            return
+        if len(samples) > span:
+            del samples[0]
+        first, mid, last, before = samples[0], samples[HALF_SPAN], samples[-1], samples[HALF_SPAN - 1]
+        self.slip_work += mid[6] * ((mid[5] - mid[4]) - (before[5] - before[4]))
+        dt = last[0] - first[0]
+        rate_pitch, rate_yaw = (last[1] - first[1]) / dt, (last[2] - first[2]) / dt
+        flywheel_rate = (last[5] - first[5]) / dt
+        absolute = flywheel_rate + rate_pitch * math.sin(mid[3]) + rate_yaw * math.cos(mid[3])  # ϑ̇ + u
+        here = (mid[0], absolute, mid[5], self.slip_work)
+        if self.start is None:
+            self.start = here
+            return
+        length = here[0] - self.start[0]
+        if length < self.window:
+            return
+        x0, x1, y = here[1] - self.start[1], here[2] - self.start[2], -(here[3] - self.start[3])
+        forget = math.exp(-length / self.memory)
+        self.a00 = forget * self.a00 + x0 * x0
+        self.a01 = forget * self.a01 + x0 * x1
+        self.a11 = forget * self.a11 + x1 * x1
+        self.b0 = forget * self.b0 + x0 * y
+        self.b1 = forget * self.b1 + x1 * y
+        self.weight = forget * self.weight + length
+        self.start = here
+
+    def estimate(self) -> tuple[float, float] | None:
+        """(Jp [kg m²], c_g [N m s]) of the data so far, or None while the rows cannot separate them."""
+        det = self.a00 * self.a11 - self.a01 * self.a01
+        if not (self.a00 > 0.0 and self.a11 > 0.0 and det > MIN_INDEPENDENCE * self.a00 * self.a11):
+            return None
+        return ((self.a11 * self.b0 - self.a01 * self.b1) / det, (self.a00 * self.b1 - self.a01 * self.b0) / det)

@@ -1,0 +1,138 @@
+"""The online identification of Jp and c_g (control/identify.py) and its use in the law's lock margin."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from gyropto_ros.control import load_controller_config
+from gyropto_ros.control.identify import PlantIdentifier
+from gyropto_ros.control.law import CouplingLaw
+
+JP, CG, N = 0.08, 9.6e-4, 22.54
+COUNT = 2 * math.pi / 4096  # an encoder's quantum [rad]
+
+
+def wrapped(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def quantised(angle: float) -> float:
+    return COUNT * round(angle / COUNT)
+
+
+def flywheel_stream(duration=60.0, rate=200.0, sub=5, lag=0.6):
+    """Samples (stamp, positions, applied c_c) of a flywheel that obeys Jp d(ϑ̇ + u)/dt = −c_g ϑ̇ − c_c (ϑ̇ − θ̇)
+    under a given spin axis θ̇(t) and c_c schedule, with the float's orbit locked to the ring as in the device
+    (φ1 = A cos(ψ + lag), φ3 = −A sin(ψ + lag), so u = −A ψ̇ cos(lag) − Ȧ sin(lag) has a slow part that moves
+    with the wave groups); angles quantised, the ring's, the spin axis's and the flywheel's wrapped, as encoders
+    report them."""
+    dt = 1.0 / (rate * sub)
+    psi, theta, fly, fly_rate = 0.0, 0.0, 0.0, 68.0
+
+    def drive(t):
+        spin_rate = 70.0 + 4.0 * math.sin(0.4 * t) + 2.0 * math.sin(1.3 * t)
+        # A and Ȧ: the orbit grows with the wave groups that speed the ring up
+        size, growth = 0.2 * (1 + 0.5 * math.sin(0.4 * t)), 0.2 * 0.5 * 0.4 * math.cos(0.4 * t)
+        cc = 0.01 + 0.006 * (int(t / 7.0) % 3)  # a command that moves every 7 s
+        return spin_rate, size, growth, cc
+
+    def u_of(t):
+        spin_rate, size, growth, _ = drive(t)
+        return -size * spin_rate / N * math.cos(lag) - growth * math.sin(lag)
+
+    out, t = [], 0.0
+    for k in range(int(duration * rate)):
+        for _ in range(sub):  # d(ϑ̇ + u)/dt = ... stepped as ϑ̇ + u, then ϑ̇ recovered
+            spin_rate, _, _, cc = drive(t)
+            absolute = fly_rate + u_of(t) + dt * (-CG * fly_rate - cc * (fly_rate - spin_rate)) / JP
+            theta += dt * spin_rate
+            psi += dt * spin_rate / N
+            fly += dt * fly_rate
+            t += dt
+            fly_rate = absolute - u_of(t)
+        _, size, _, cc = drive(t - dt)
+        pitch, yaw = size * math.cos(psi + lag), -size * math.sin(psi + lag)
+        positions = (quantised(pitch), quantised(yaw), wrapped(quantised(psi)), wrapped(quantised(theta)),
+                     wrapped(quantised(fly)))
+        out.append(((k + 1) / rate, positions, cc))
+    return out
+
+
+@pytest.fixture(scope="module")
+def stream():
+    return flywheel_stream()
+
+
+def identified(samples, window=2.0, memory=120.0, scale=1.0, no_float=False):
+    ident = PlantIdentifier(window, memory)
+    for stamp, positions, cc in samples:
+        if no_float:
+            positions = (0.0, 0.0) + tuple(positions[2:])
+        ident.observe(stamp, positions, scale * cc)
+    return ident
+
+
+def test_the_identifier_finds_jp_and_cg_from_wrapped_quantised_encoders(stream):
+    ident = identified(stream)
+    jp, cg = ident.estimate()
+    assert jp == pytest.approx(JP, rel=0.02) and cg == pytest.approx(CG, rel=0.02)
+    assert ident.weight == pytest.approx(120.0 * (1 - math.exp(-58.0 / 120.0)), rel=0.05)  # forgotten alike
+
+
+def test_without_the_float_term_the_identification_is_biased(stream):
+    jp, _ = identified(stream).estimate()
+    blind, _ = identified(stream, no_float=True).estimate()  # the float's angles read as 0
+    assert abs(blind / JP - 1) > 0.04 > 10 * abs(jp / JP - 1)
+
+
+def test_a_miscalibrated_driver_scales_both_and_leaves_their_ratio(stream):
+    jp, cg = identified(stream, scale=1 / 1.2).estimate()  # the driver applies 1.2 × the command
+    assert jp == pytest.approx(JP / 1.2, rel=0.02) and cg == pytest.approx(CG / 1.2, rel=0.02)
+    assert jp / cg == pytest.approx(JP / CG, rel=0.02)
+
+
+def test_a_gap_in_the_stream_starts_it_again_and_loses_no_row_to_a_false_wrap(stream):
+    ident = PlantIdentifier(2.0, 120.0)
+    for stamp, positions, cc in stream:
+        if 20.0 < stamp < 20.5:  # half a second without samples: the flywheel turned ~35 rad unseen
+            continue
+        ident.observe(stamp, positions, cc)
+    jp, cg = ident.estimate()
+    assert jp == pytest.approx(JP, rel=0.02) and cg == pytest.approx(CG, rel=0.02)
+
+
+def test_no_rows_no_estimate_and_the_law_keeps_the_configured_lever_until_enough_data(stream):
+    assert PlantIdentifier(2.0, 120.0).estimate() is None
+    config = load_controller_config().replace(law_identify_window=2.0, law_identify_min_time=20.0)
+    law = CouplingLaw(config)
+    configured = config.inertia_flywheel_polar / config.generator_cg
+    levers = []
+    for stamp, positions, cc in stream:
+        law.observe_plant(stamp, positions, cc)
+        levers.append((stamp, law.lever()))
+    assert all(lever == configured for stamp, lever in levers if stamp < 20.0)
+    assert levers[-1][1] == pytest.approx(JP / CG, rel=0.02) and JP / CG != pytest.approx(configured, rel=0.05)
+    off = CouplingLaw(load_controller_config().replace(law_identify_window=0.0))  # off: nothing is kept
+    for stamp, positions, cc in stream[:2000]:
+        off.observe_plant(stamp, positions, cc)
+    assert off.lever() == configured and off.identifier.weight == 0.0
+
+
+def test_an_implausible_identified_lever_is_not_used(stream):
+    config = load_controller_config().replace(law_identify_window=2.0, law_identify_min_time=1.0,
+                                              inertia_flywheel_polar=0.02)  # configured Jp/c_g a quarter of it
+    law = CouplingLaw(config)
+    for stamp, positions, cc in stream:
+        law.observe_plant(stamp, positions, cc)
+    assert law.identifier.estimate()[0] == pytest.approx(JP, rel=0.02)
+    assert law.lever() == config.inertia_flywheel_polar / config.generator_cg
+
+
+def test_non_finite_angles_give_no_row():
+    config = load_controller_config().replace(law_identify_window=2.0)
+    law = CouplingLaw(config)
+    for k in range(2000):
+        law.observe_plant(k / 200.0, (float("nan"), 0.0, 0.1 * k, 0.35 * k, 0.34 * k), 0.01)
+    assert law.identifier.weight == 0.0 and law.identifier.estimate() is None
