@@ -27,7 +27,6 @@ import json
 import math
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -36,7 +35,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from gyropto_ros.jobs import evaluate  # noqa: E402
-from tune_law import parse_variant, score  # noqa: E402
+from tune_law import case_means, parse_variant, run_jobs, score  # noqa: E402
 
 GRID = 0.05  # [s] the elevation grid the windows are summed on
 FACTOR_RANGE = (0.25, 4.0)
@@ -135,18 +134,12 @@ def main(argv=None) -> int:
         variants.append((name, knobs))
     items = [(n, kn, names[c], s, args.duration) for n, kn in variants for c in args.cases
              for s in evaluate.tuning_seas()]
-    rows, t0 = [], time.monotonic()
-    with ProcessPoolExecutor(args.workers) as pool:
-        for i, r in enumerate(pool.map(_job, items, chunksize=1)):
-            rows.append(r)
-            if (i + 1) % 12 == 0 or i + 1 == len(items):
-                print(f"[preview_probe] {i + 1}/{len(items)} runs, {time.monotonic() - t0:.0f} s", file=sys.stderr,
-                      flush=True)
+    t0 = time.monotonic()
+    rows = run_jobs(_job, items, args.workers, "preview_probe")
     summary = []
     for name, knobs in variants:
         mine = [r for r in rows if r["variant"] == name]
-        per_case = {c: {k: float(np.mean([r[k] for r in mine if r["case"] == c]))
-                        for k in ("retention", "net_power", "mean_cc")} for c in args.cases}
+        per_case = case_means(mine, args.cases)
         summary.append({"variant": name, "knobs": knobs, "cases": per_case, "score": score(mine)})
     result = {"script": "preview_probe", "duration": args.duration, "seas": "tuning", "cases": args.cases,
               "seconds": time.monotonic() - t0, "variants": summary, "runs": rows}

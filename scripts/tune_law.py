@@ -53,6 +53,24 @@ def score(rows: list[dict]) -> float:
                      + np.mean([r["net_power"] for r in rows if r["case"] == c]) / POWER_SCALE for c in cases))
 
 
+def run_jobs(job, items: list, workers: int, label: str) -> list:
+    """``job`` over ``items`` on ``workers`` processes, in order, with progress on stderr every 12 runs."""
+    rows, t0 = [], time.monotonic()
+    with ProcessPoolExecutor(workers) as pool:
+        for i, r in enumerate(pool.map(job, items, chunksize=1)):
+            rows.append(r)
+            if (i + 1) % 12 == 0 or i + 1 == len(items):
+                print(f"[{label}] {i + 1}/{len(items)} runs, {time.monotonic() - t0:.0f} s", file=sys.stderr,
+                      flush=True)
+    return rows
+
+
+def case_means(rows: list[dict], cases) -> dict:
+    """Mean retention, net power and c_c of ``rows`` per case."""
+    keys = ("retention", "net_power", "mean_cc")
+    return {c: {k: float(np.mean([r[k] for r in rows if r["case"] == c])) for k in keys} for c in cases}
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--variant", action="append", required=True, help="NAME[:KEY=VALUE,...] (repeat)")
@@ -79,19 +97,13 @@ def main(argv=None) -> int:
             p.error(f"variant {overrides}: {e}")
     items = [(n, o, names[c], s, args.duration) for n, o in variants for c in args.cases
              for s in evaluate.tuning_seas()]
-    rows, t0 = [], time.monotonic()
-    with ProcessPoolExecutor(args.workers) as pool:
-        for i, r in enumerate(pool.map(_job, items, chunksize=1)):
-            rows.append(r)
-            if (i + 1) % 12 == 0 or i + 1 == len(items):
-                print(f"[tune_law] {i + 1}/{len(items)} runs, {time.monotonic() - t0:.0f} s", file=sys.stderr,
-                      flush=True)
+    t0 = time.monotonic()
+    rows = run_jobs(_job, items, args.workers, "tune_law")
     lever = config.inertia_flywheel_polar / config.generator_cg
     summary = []
     for name, overrides in variants:
         mine = [r for r in rows if r["variant"] == name]
-        per_case = {c: {k: float(np.mean([r[k] for r in mine if r["case"] == c]))
-                        for k in ("retention", "net_power", "mean_cc")} for c in args.cases}
+        per_case = case_means(mine, args.cases)
         margin = float(np.median([lever * r["tilt_rms"] for r in mine if r["case"] == args.cases[0]]))
         summary.append({"variant": name, "overrides": [list(o) for o in overrides], "cases": per_case,
                         "score": score(mine), "median_margin_s": margin})
