@@ -16,6 +16,8 @@ variants, seas, plants and score are those of ``scripts/tune_law.py`` (tuning se
 variant worth a node parameter must beat the law's score there by more than the runs' noise (≈ 0.05).
 The second probe, extremum seeking (``PowerSeeker``), dithers the target and climbs the power's slope in ln c_c;
 its dither needs a play narrower than the law's (``deadband``, the law's ``law_deadband`` for that variant).
+``unknown`` is the margin factor while the margin is not yet known (the first ``law_tilt_time`` of float data;
+the law uses 1): a small value starts the law from the coupling's floor.
 Each ``--variant`` is ``NAME`` or ``NAME:KNOB=VALUE,…`` with the knobs of ``KNOBS`` (defaults: k 0, horizon 8 s,
 past 20 s; es_amp 0, es_period 10 s, es_gain 0; the configured deadband).
 """
@@ -39,7 +41,7 @@ from tune_law import case_means, parse_variant, run_jobs, score  # noqa: E402
 
 GRID = 0.05  # [s] the elevation grid the windows are summed on
 FACTOR_RANGE = (0.25, 4.0)
-KNOBS = ("k", "horizon", "past", "es_amp", "es_period", "es_gain", "deadband")
+KNOBS = ("k", "horizon", "past", "es_amp", "es_period", "es_gain", "deadband", "unknown")
 
 
 def preview_factor(sea, duration: float, k: float, horizon: float, past: float):
@@ -107,7 +109,13 @@ def _job(item):
         return plain_target(self, stamp, estimate)
 
     CouplingLaw.target = target
-    CouplingLaw.margin_factor = lambda self: plain_margin(self) * extra["factor"]
+    unknown = knobs.get("unknown", 1.0)  # the margin factor while the margin is not yet known (the law: 1)
+
+    def margin_factor(self):
+        known = math.isfinite(self.margin())
+        return (plain_margin(self) if known else unknown) * extra["factor"]
+
+    CouplingLaw.margin_factor = margin_factor
     try:
         overrides = (("law_deadband", knobs["deadband"]),) if "deadband" in knobs else ()
         r = evaluate.run_policy(evaluate.Run(sea, case, "law", duration=duration, overrides=overrides))
