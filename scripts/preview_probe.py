@@ -24,7 +24,6 @@ past 20 s; es_amp 0, es_period 10 s, es_gain 0; the configured deadband).
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -37,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from gyropto_ros.jobs import evaluate  # noqa: E402
-from tune_law import case_means, parse_variant, run_jobs, score  # noqa: E402
+from tune_law import case_means, parse_variant, run_jobs, score, tuning_arguments  # noqa: E402
 
 GRID = 0.05  # [s] the elevation grid the windows are summed on
 FACTOR_RANGE = (0.25, 4.0)
@@ -111,9 +110,9 @@ def _job(item):
     CouplingLaw.target = target
     unknown = knobs.get("unknown", 1.0)  # the margin factor while the margin is not yet known (the law: 1)
 
-    def margin_factor(self):
-        known = math.isfinite(self.margin())
-        return (plain_margin(self) if known else unknown) * extra["factor"]
+    def margin_factor(self, lever=None):
+        known = math.isfinite(self.margin(lever))
+        return (plain_margin(self, lever) if known else unknown) * extra["factor"]
 
     CouplingLaw.margin_factor = margin_factor
     try:
@@ -125,14 +124,7 @@ def _job(item):
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--variant", action="append", required=True)
-    p.add_argument("--cases", nargs="+", default=["nominal", "Jp -20 %"])
-    p.add_argument("--duration", type=float, default=120.0)
-    p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--out", type=Path, default=Path("log/preview_probe.json"))
-    args = p.parse_args(argv)
-    names = {c.name: c for c in evaluate.CASES}
+    p, args, names = tuning_arguments(__doc__, "log/preview_probe.json", argv)
     variants = []
     for text in args.variant:
         name, pairs = parse_variant(text)

@@ -71,18 +71,26 @@ def case_means(rows: list[dict], cases) -> dict:
     return {c: {k: float(np.mean([r[k] for r in rows if r["case"] == c])) for k in keys} for c in cases}
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def tuning_arguments(doc: str, out: str, argv=None) -> tuple[argparse.ArgumentParser, argparse.Namespace, dict]:
+    """The options of a variants-on-the-tuning-seas script (``--variant``, ``--cases``, ``--duration``,
+    ``--workers``, ``--out``, default ``out``): (the parser, its arguments, the cases by name); an unknown case
+    is the parser's error."""
+    p = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--variant", action="append", required=True, help="NAME[:KEY=VALUE,...] (repeat)")
     p.add_argument("--cases", nargs="+", default=["nominal", "Jp -20 %"])
     p.add_argument("--duration", type=float, default=120.0)
     p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--out", type=Path, default=Path("log/tune_law.json"))
+    p.add_argument("--out", type=Path, default=Path(out))
     args = p.parse_args(argv)
     names = {c.name: c for c in evaluate.CASES}
     bad = [c for c in args.cases if c not in names]
     if bad:
         p.error(f"unknown case(s) {bad}; known: {', '.join(names)}")
+    return p, args, names
+
+
+def main(argv=None) -> int:
+    p, args, names = tuning_arguments(__doc__, "log/tune_law.json", argv)
     try:
         variants = [parse_variant(v) for v in args.variant]
     except ValueError as e:

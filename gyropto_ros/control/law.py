@@ -186,21 +186,22 @@ class CouplingLaw:
         ratio = found[0] / found[1]
         return ratio if IDENTIFIED_RANGE[0] <= ratio / configured <= IDENTIFIED_RANGE[1] else configured
 
-    def margin(self) -> float:
+    def margin(self, lever: float | None = None) -> float:
         """The lock margin ``Jp · Φ / c_g`` [s]: Φ the RMS float tilt [rad] measured in joint_states, Jp / c_g
         the controller's own rig numbers or their identified ratio (``lever``). The ring locks while
         ``N c_g ≤ Jp ω0 Φc`` (the averaged ring equation): the margin grows with the sea's drive and the
-        flywheel and shrinks with the load. NaN before one ``law_tilt_time`` of float data."""
+        flywheel and shrinks with the load. NaN before one ``law_tilt_time`` of float data. ``lever``: Jp / c_g
+        if the caller has it already (else ``lever()``)."""
         c, s = self.config, self.state
         if not math.isfinite(s.tilt_square) or s.tilt_weight < c.law_tilt_time:
             return float("nan")
-        return self.lever() * math.sqrt(max(s.tilt_square, 0.0))
+        return (self.lever() if lever is None else lever) * math.sqrt(max(s.tilt_square, 0.0))
 
-    def margin_factor(self) -> float:
+    def margin_factor(self, lever: float | None = None) -> float:
         """(margin / ``law_margin_reference``) ** ``law_margin_exponent`` (the target's clamp to the coupling's
         range bounds it); 1 while the margin is unknown."""
         c = self.config
-        m = self.margin()
+        m = self.margin(lever)
         if c.law_margin_exponent == 0.0 or not math.isfinite(m):
             return 1.0
         return (m / c.law_margin_reference) ** c.law_margin_exponent if m > 0 else 0.0
@@ -230,13 +231,14 @@ class CouplingLaw:
         steady = c.generator_cg / (cc_now + c.generator_cg) if cc_now + c.generator_cg > 0 else 0.0
         excess = abs(estimate.slip) / abs(estimate.flywheel_speed) - steady
         scale = min((s.reference / c.law_reference_speed) ** c.law_speed_exponent, c.law_speed_scale_max)
-        margin = self.margin_factor()
+        lever = self.lever()
+        margin = self.margin_factor(lever)
         lock = self._utilisation_factor(stamp, estimate.spin_axis_speed)
         scale *= margin * lock
         raw = c.coupling_cc_nominal * scale * (1.0 + c.law_deficit_gain * deficit + c.law_deviation_gain * abs(deficit)
                                        + c.law_slip_gain * excess)
         s.terms = {"trusted": True, "deficit": deficit, "slip_excess": excess, "speed_scale": scale,
-                   "margin_factor": margin, "margin_lever": self.lever(), "utilisation_factor": lock,
+                   "margin_factor": margin, "margin_lever": lever, "utilisation_factor": lock,
                    "raw_target": raw}
         return self._play(raw)
 
