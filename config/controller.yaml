@@ -10,6 +10,7 @@
     safe_ack_timeout: 3.5            # [s] on deactivate/exit: wait this long for the safe c_c to be acknowledged
                                      #     (0.1 s with config/fastdds_profiles.xml, up to 3 s without: docs/rig.md)
     cc_applied_joint: coupling       # joint_states entry whose effort is the applied c_c; "" = the rig never reports it
+    plan_device_file: gyropto.yaml   # the predictive mode's model of the device (its Jp, c_g: the ones below)
     stamp_source: header             # header | arrival: judge stamps from header.stamp, or stamp on arrival
     # --- coupling range and defaults [N m s] ---
     coupling_cc_min: 0.005           # PLACEHOLDER hardware range of the magnetic coupling
@@ -36,6 +37,11 @@
     law_identify_window: 2.0         # [s] online identification of Jp and c_g for the lock margin; 0 = off
     law_identify_memory: 120.0       # [s] its forgetting time constant
     law_identify_min_time: 20.0      # [s] of data before the identified Jp/c_g is used
+    law_plan_every: 4.0              # [s] predictive mode (needs wave/elevation ≥ horizon + 2.1 s ahead): a choice of
+                                     #     c_c this often; 0 = off. 4 s with the horizon below: docs/control.md §2
+    law_plan_horizon: 16.0           # [s] how far ahead the device model runs per candidate c_c
+    law_plan_slack: 0.05             # take the most energy among candidates within this of the best in-band share
+    law_plan_peak_frequency: 0.0     # [rad/s] ω0 of the band it holds; 0 = the wave preview's periodogram peak
     law_utilisation_gain: 0.0        # [1/s] lock-utilisation factor: d ln(factor)/dt = gain · (reference − peak); 0 = off
     law_utilisation_proportional: 0.0  # lock-utilisation factor also × exp(this · (reference − utilisation)); 0 = off
     law_utilisation_reference: 0.85  # share of the ring's drive capacity aimed at (the lock breaks at 1)

@@ -141,6 +141,8 @@ CONTROLLER = (
     Param("safe_ack_timeout", "on deactivate, lifecycle shutdown and every exit: how long to wait for the safe "
           "c_c to be acknowledged", "s", gt=0),
     Param("cc_applied_joint", 'the joint_states entry whose effort is the applied c_c; "" = never reported'),
+    Param("plan_device_file", "the device file (config/ or a path) of the predictive mode's model: float, "
+          "hydrodynamics, gearing; its Jp and c_g are replaced by this controller's (or the identified ones)"),
     Param("stamp_source", "judge header.stamp, or stamp a measurement on arrival (a driver that does not stamp)",
           choices=("header", "arrival")),
     # coupling
@@ -177,6 +179,15 @@ CONTROLLER = (
           dynamic=True),
     Param("law_identify_min_time", "windows' length behind the identification before its Jp/c_g is used (and "
           "only within 1/2–2 × the configured ratio)", "s", ge=0, dynamic=True),
+    Param("law_plan_every", "predictive mode: a new choice of c_c this often, from the device model run "
+          "law_plan_horizon ahead on the wave preview (wave/elevation); 0: off (the law alone)", "s", ge=0, le=60,
+          dynamic=True),
+    Param("law_plan_horizon", "how far ahead the predictive mode runs the model; the wave preview must reach "
+          "this + 2.1 s beyond the clock (the excitation filter's 2 s and a margin)", "s", gt=0, le=60, dynamic=True),
+    Param("law_plan_slack", "the predictive mode takes the most energy among the candidates whose share of the "
+          "horizon in the sync band is within this of the best candidate's", ge=0, le=1, dynamic=True),
+    Param("law_plan_peak_frequency", "ω0 of the sync band the predictive mode holds (the programmed sea's peak); "
+          "0: the peak of the wave preview's periodogram", "rad/s", ge=0, dynamic=True),
     Param("law_utilisation_gain", "rate of the lock-utilisation factor: d ln(factor)/dt = gain · (reference − "
           "utilisation peak); 0: off (with law_utilisation_proportional 0 the lock phase is not kept)", "1/s", ge=0,
           dynamic=True),

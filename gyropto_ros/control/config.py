@@ -51,6 +51,10 @@ class ControllerConfig:
     law_identify_window: float  # [s] window of the online (Jp, c_g) identification; 0: off (the margin uses Jp, c_g)
     law_identify_memory: float  # [s] forgetting time constant of the identification
     law_identify_min_time: float  # [s] of windows before the identified Jp/c_g is used
+    law_plan_every: float  # [s] predictive mode: a choice this often; 0: off
+    law_plan_horizon: float  # [s] how far ahead the model runs
+    law_plan_slack: float  # in-band share a candidate may lose against the best one
+    law_plan_peak_frequency: float  # [rad/s] ω0 of the band; 0: from the wave preview
     law_utilisation_gain: float  # [1/s] d ln(factor)/dt = gain · (reference − utilisation peak); 0: off
     law_utilisation_proportional: float  # the factor also × exp(this · (reference − utilisation)); 0: off
     law_utilisation_reference: float  # share of the ring's drive capacity the factor aims at (lock breaks at 1)

@@ -84,8 +84,14 @@ class Counters:
 class Controller:
     """The controller's pure core; see the module docstring."""
 
-    def __init__(self, config: ControllerConfig):
+    def __init__(self, config: ControllerConfig, plan_model=None):
         self.config = config
+        # the predictive mode's planner (control/predict.py), given the controller's model of the device
+        self.planner = None
+        if plan_model is not None:
+            from gyropto_ros.control.predict import Planner
+
+            self.planner = Planner(plan_model)
         self.estimator = SlipEstimator(config)
         self.law = CouplingLaw(config)
         self.watchdog = Watchdog(config)
@@ -168,6 +174,8 @@ class Controller:
             self.law.identifier.break_stream()
         target = self.law.target(stamp, estimate)
         trusted = self._trusted(estimate)
+        if self.planner is not None:
+            target = self._plan(stamp, positions, target, trusted)
         if trusted:
             self.command = self.law.limit(self.command, target, self._rate_window(arrival))
             self.mode = Mode.TRACKING if self.law.state.terms.get("trusted") else Mode.HOLDING
@@ -177,6 +185,27 @@ class Controller:
             self.command = c.coupling_cc_safe
         self.last_command_time = arrival
         return self._output(True, note, estimate, target)
+
+    def on_wave_sample(self, stamp: float, eta: float) -> bool:
+        """One elevation sample of the wave preview [s, m] (kept only with a planner); False when refused."""
+        return self.planner.preview.add(float(stamp), float(eta)) if self.planner is not None else False
+
+    def _plan(self, stamp: float, positions, target: float, trusted: bool) -> float:
+        """The predictive mode's choice in place of the law's ``target`` while it has one (module docstring of
+        ``predict``); the law's target otherwise."""
+        c, planner = self.config, self.planner
+        planner.observe(stamp, positions)
+        if c.law_plan_every == 0.0 or not trusted or self.law.state.terms.get("trusted") is not True:
+            planner.choice = None
+        elif planner.due(stamp):
+            planner.choose(stamp, self.command, self.law.plant(), c.law_plan_every, c.law_plan_horizon,
+                           c.law_plan_slack, c.coupling_cc_rate_max, c.law_plan_peak_frequency)
+        choice = planner.choice
+        self.law.state.terms["plan"] = float("nan") if choice is None else choice.coupling_cc
+        if choice is None:
+            return target
+        self.law.state.terms["plan_omega0"] = choice.omega0
+        return min(max(choice.coupling_cc, c.coupling_cc_min), c.coupling_cc_max)
 
     def on_timer(self, now: float) -> ControllerOutput | None:
         """Watchdog tick at ``now`` [s] (arrival clock). Returns the safe-c_c output when the measurements
@@ -328,6 +357,8 @@ class Controller:
             for check in self.checks:
                 check.reset()
         self.law.reset()
+        if self.planner is not None:
+            self.planner.reset()
         self.counters.resets += 1
         self.last_reset_reason = reason
 

@@ -173,18 +173,24 @@ class CouplingLaw:
             return
         ident.observe(stamp, positions, applied)
 
-    def lever(self) -> float:
-        """Jp / c_g [s] of the lock margin: identified (``observe_plant``) once ``law_identify_min_time`` of
-        windows is behind it and within ``IDENTIFIED_RANGE`` of the configured ratio, else the configured."""
+    def plant(self) -> tuple[float, float]:
+        """(Jp [kg m²], c_g [N m s]) the law uses: identified (``observe_plant``) once ``law_identify_min_time`` of
+        windows is behind it and their ratio is within ``IDENTIFIED_RANGE`` of the configured one, else the
+        configured."""
         c = self.config
-        configured = c.inertia_flywheel_polar / c.generator_cg
+        configured = (c.inertia_flywheel_polar, c.generator_cg)
         if c.law_identify_window == 0.0 or self.identifier.weight < c.law_identify_min_time:
             return configured
         found = self.identifier.estimate()
-        if found is None or not found[1] > 0.0:
+        if found is None or not (found[0] > 0.0 and found[1] > 0.0):
             return configured
-        ratio = found[0] / found[1]
-        return ratio if IDENTIFIED_RANGE[0] <= ratio / configured <= IDENTIFIED_RANGE[1] else configured
+        ratio = (found[0] / found[1]) / (configured[0] / configured[1])
+        return found if IDENTIFIED_RANGE[0] <= ratio <= IDENTIFIED_RANGE[1] else configured
+
+    def lever(self) -> float:
+        """Jp / c_g [s] of the lock margin, from ``plant``."""
+        jp, cg = self.plant()
+        return jp / cg
 
     def margin(self, lever: float | None = None) -> float:
         """The lock margin ``Jp · Φ / c_g`` [s]: Φ the RMS float tilt [rad] measured in joint_states, Jp / c_g

@@ -1,0 +1,300 @@
+"""The law's predictive mode: a receding-horizon choice of c_c from a model of the device run ahead of the clock
+(pure; docs/control.md §2, "Predictive mode").
+
+Every ``law_plan_every`` s the planner runs its model of the device ``law_plan_horizon`` s ahead once per
+candidate c_c (``CANDIDATES``), each from the present state estimate, driven by the excitation the wave preview
+gives, with the coupling driver's slew limit on the way to the candidate. It keeps the candidates whose share of
+the horizon in the sync band (the 10 s trailing mean of |ψ̇| within ±25 % of ω0, continued from the ring speed
+measured so far) is within ``law_plan_slack`` of the best share, and of those takes the one of most net energy
+(generator energy plus the change of the spin energy). The choice is the law's target until the next one.
+
+What it knows, all from the topic contract:
+
+- **State** (``StateObserver``): the encoder angles of the last ``SPAN`` samples fitted by a cubic in time
+  per joint (angles unwrapped), giving the angles and rates at the newest sample; the float's radiation states
+  integrated from the estimated float rates (x' = A x + B·rate, the model's own realisation).
+- **Sea** (``WavePreview``): the elevation samples of ``wave/elevation`` [m] on their grid; the excitation over the
+  horizon needs them from ``history`` before the choice to ``horizon + preview`` after it (the excitation impulse
+  response's windows, ``ElevationExcitation``). ω0 is ``law_plan_peak_frequency``, or when 0 the peak of the
+  smoothed periodogram of the samples held (``peak_frequency``).
+- **Plant**: the model of the device file the controller is given, with Jp and c_g identified online
+  (``identify.py``) once the law uses them, else the controller's configured Jp and c_g.
+
+Without a preview that covers the horizon (no wave stream, a gap, a short preview) no choice is made, and the
+law's own command stands: the mode degrades to the law.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from gyropto_ros.metrics import SYNC_WINDOW, sync_mask
+
+CANDIDATES = (0.005, 0.0075, 0.01, 0.015, 0.02, 0.03, 0.052, 0.1)  # [N m s] the values compared at each choice
+SPAN = 41  # samples of the cubic fit of each joint's angle (200 ms at 200 Hz)
+DEGREE = 3  # of that fit (RMS rate errors on quantised angles, 200 Hz: 0.013 rad/s float, 0.02 ring and flywheel)
+MAX_GAP = 0.05  # [s] a longer gap between samples restarts the fit
+SLEW_STEP = 0.1  # [s] the slew toward a candidate is predicted in steps of this length
+SPAN_MARGIN = 0.1  # [s] of elevation beyond what the horizon needs, either side (whole output periods round up)
+PREVIEW_MEMORY = 200.0  # [s] elevation kept (the periodogram's record)
+PEAK_SMOOTHING = 0.15  # [rad/s] width of the periodogram's moving average
+PEAK_RANGE = (1.0, 15.0)  # [rad/s] where the peak is looked for
+
+
+class StateObserver:
+    """The model's state from the measured joint angles (contract order φ1, φ3, ψ, θ, ϑ)."""
+
+    def __init__(self, model):
+        self.model = model
+        # x' = A x + B v over dt with v held: x + (dt A + dt²/2 A² + dt³/6 A³) x + (dt + dt²/2 A + dt³/6 A²) B v,
+        # from the powers stacked once (the third-order Taylor of the exact step: ≤ 1e-5 at 5 ms)
+        self.radiation = []
+        for r in (model.rad_pitch, model.rad_yaw):
+            A2 = r.A @ r.A
+            self.radiation.append((np.vstack([r.A, A2, A2 @ r.A]), np.vstack([r.B, r.A @ r.B, A2 @ r.B])))
+        tau = np.arange(SPAN) - (SPAN - 1.0)  # in sample periods, relative to the newest
+        self.uniform_fit = np.linalg.pinv(np.vstack([tau ** d for d in range(DEGREE + 1)]).T)[:2]
+        self.reset()
+
+    def reset(self) -> None:
+        self.stamps = np.zeros(SPAN)
+        self.angles = np.zeros((SPAN, 5))  # unwrapped, oldest first
+        self.count = 0  # samples in the fit (≤ SPAN)
+        self.even = 0  # consecutive steps equal to the last one (the fit's rows are precomputed for them)
+        self.step = 0.0
+        self.fit = self.uniform_fit
+        self.last_raw: np.ndarray | None = None
+        self.unwrapped = np.zeros(5)
+        self.values = np.zeros(5)
+        self.rates = np.zeros(5)
+        self.states = [np.zeros(r[1].shape[1]) for r in self.radiation]
+        self.last_stamp: float | None = None
+
+    @property
+    def ready(self) -> bool:
+        return self.count == SPAN
+
+    def observe(self, stamp: float, positions) -> None:
+        a = np.array(positions[:5], dtype=float)
+        if not np.all(np.isfinite(a)):
+            self.reset()
+            return
+        if self.last_stamp is not None and not 0.0 < stamp - self.last_stamp <= MAX_GAP:
+            self.count = self.even = 0  # the fit restarts; the radiation states run on with the last rates
+            self.last_raw = None
+        dt = 0.0 if self.last_stamp is None else min(stamp - self.last_stamp, MAX_GAP)
+        if dt > 0.0 and abs(dt - self.step) <= 1e-9 * dt:
+            self.even += 1
+        else:
+            self.even, self.step = 0, dt
+        if self.last_raw is None:
+            self.unwrapped = a
+        else:
+            step = a - self.last_raw
+            self.unwrapped = self.unwrapped + step - 2.0 * math.pi * np.round(step / (2.0 * math.pi))
+        self.last_raw, self.last_stamp = a, float(stamp)
+        self.stamps[:-1], self.stamps[-1] = self.stamps[1:], stamp
+        self.angles[:-1], self.angles[-1] = self.angles[1:], self.unwrapped
+        self.count = min(self.count + 1, SPAN)
+        if dt > 0.0:
+            self._advance_radiation(dt)
+        if self.ready:
+            if self.even >= SPAN - 2:  # evenly spaced: the fit's rows precomputed (in units of the step)
+                if self.even == SPAN - 2:
+                    self.fit = self.uniform_fit / np.array([[1.0], [self.step]])
+                fit = self.fit
+            else:
+                tau = self.stamps - stamp
+                fit = np.linalg.pinv(np.vstack([tau ** d for d in range(DEGREE + 1)]).T)[:2]
+            self.values, self.rates = fit @ self.angles
+
+    def _advance_radiation(self, dt: float) -> None:
+        w = np.array([dt, 0.5 * dt * dt, dt ** 3 / 6.0])
+        for i, ((powers, inputs), rate) in enumerate(zip(self.radiation, self.rates[:2], strict=True)):
+            x = self.states[i]
+            n = x.size
+            self.states[i] = x + w @ (powers @ x).reshape(3, n) + rate * (w @ inputs)
+
+    def state(self) -> np.ndarray:
+        """[φ1, φ3, ψ, ϑ, φ̇1, φ̇3, ψ̇, ϑ̇, radiation…] at the newest sample (4-DOF model layout)."""
+        p, v = self.values, self.rates
+        return np.concatenate([[p[0], p[1], p[2], p[4], v[0], v[1], v[2], v[4]], *self.states])
+
+
+class WavePreview:
+    """Elevation samples [m] on a grid of ``sample_period`` [s], the newest ``PREVIEW_MEMORY`` s of them."""
+
+    def __init__(self, sample_period: float = 0.02):
+        self.sample_period = float(sample_period)
+        self.first: int | None = None  # grid index of eta[0]
+        self.eta: list[float] = []
+        self.rejected = 0
+
+    def add(self, stamp: float, eta: float) -> bool:
+        """One sample; False (counted in ``rejected``) when off the grid, not finite, or not the next one after a
+        gap-free run (a gap or a step back restarts the buffer from this sample)."""
+        dt = self.sample_period
+        if not (math.isfinite(stamp) and math.isfinite(eta)):
+            self.rejected += 1
+            return False
+        index = round(stamp / dt)
+        if abs(stamp - index * dt) > 1e-6 * dt:
+            self.rejected += 1
+            return False
+        if self.first is not None and index <= self.first + len(self.eta) - 1:
+            return True  # already held (a republished preview)
+        if self.first is None or index != self.first + len(self.eta):
+            self.first, self.eta = index, []
+        self.eta.append(float(eta))
+        excess = len(self.eta) - int(PREVIEW_MEMORY / dt)
+        if excess > 0:
+            del self.eta[:excess]
+            self.first += excess
+        return True
+
+    def covers(self, start: float, end: float) -> bool:
+        if self.first is None:
+            return False
+        dt = self.sample_period
+        return self.first * dt <= start and (self.first + len(self.eta) - 1) * dt >= end
+
+    def samples(self, start: float, end: float) -> tuple[np.ndarray, np.ndarray]:
+        """(stamps, η) of the grid samples from ``start`` to ``end`` [s] (``covers`` them)."""
+        dt = self.sample_period
+        i0 = int(math.floor(start / dt + 1e-9)) - self.first
+        i1 = int(math.ceil(end / dt - 1e-9)) - self.first
+        return (self.first + np.arange(i0, i1 + 1)) * dt, np.asarray(self.eta[i0:i1 + 1])
+
+    def peak_frequency(self) -> float:
+        """The peak [rad/s] of the periodogram of the samples held, smoothed over ``PEAK_SMOOTHING``; NaN with
+        fewer than 60 s of them."""
+        dt = self.sample_period
+        n = len(self.eta)
+        if n * dt < 60.0:
+            return float("nan")
+        x = np.asarray(self.eta) - np.mean(self.eta)
+        power = np.abs(np.fft.rfft(x * np.hanning(n))) ** 2
+        omega = 2.0 * math.pi * np.fft.rfftfreq(n, dt)
+        width = max(1, int(round(PEAK_SMOOTHING / (omega[1] - omega[0]))))
+        smooth = np.convolve(power, np.ones(width) / width, mode="same")
+        inside = (omega >= PEAK_RANGE[0]) & (omega <= PEAK_RANGE[1])
+        return float(omega[inside][np.argmax(smooth[inside])])
+
+
+@dataclasses.dataclass
+class Choice:
+    stamp: float
+    coupling_cc: float
+    shares: tuple[float, ...]
+    energies: tuple[float, ...]
+    omega0: float
+
+
+class Planner:
+    """The predictive mode's choice (module docstring). ``model``: the controller's ``GyroptoModel`` of the
+    device (4-DOF); ``step``: the prediction's integration step [s]."""
+
+    def __init__(self, model, step: float = 0.001):
+        from gyropto_ros.model.excitation import ElevationExcitation
+
+        if model.dof != 4:
+            raise ValueError("the predictive mode needs the 4-DOF model")
+        self.model = model
+        self.step = float(step)
+        self.observer = StateObserver(model)
+        self.preview = WavePreview()
+        self.filter = ElevationExcitation(model.hydro, self.preview.sample_period)
+        self.ring: list[tuple[float, float]] = []  # (stamp, ψ̇ estimate) over the last sync window
+        self.next_choice: float | None = None
+        self.choice: Choice | None = None
+        self.plant: tuple[float, float] | None = None  # (Jp, c_g) of the last model built
+        self._models: dict = {}
+
+    def reset(self) -> None:
+        """After a time jump or a fault: the state estimate and the choice are forgotten (the preview is kept)."""
+        self.observer.reset()
+        self.ring.clear()
+        self.next_choice, self.choice = None, None
+
+    def observe(self, stamp: float, positions) -> None:
+        self.observer.observe(stamp, positions)
+        if self.observer.ready:
+            self.ring.append((float(stamp), float(self.observer.rates[2])))
+            while self.ring and self.ring[0][0] <= stamp - SYNC_WINDOW:
+                del self.ring[0]
+
+    def needs(self, stamp: float, horizon: float) -> tuple[float, float]:
+        """The span of elevation stamps [s] a choice at ``stamp`` needs."""
+        return (stamp - self.filter.history - SPAN_MARGIN,
+                stamp + horizon + self.filter.preview + SPAN_MARGIN)
+
+    def due(self, stamp: float) -> bool:
+        return self.next_choice is None or stamp >= self.next_choice - 1e-9
+
+    def model_for(self, plant: tuple[float, float]):
+        """The device model with (Jp [kg m²], c_g [N m s]) = ``plant`` (the last few kept)."""
+        key = (round(plant[0], 6), round(plant[1], 9))
+        if key not in self._models:
+            from gyropto_ros.model.dynamics import GyroptoModel
+
+            device = dataclasses.replace(self.model.device, inertia_flywheel_polar=plant[0], generator_cg=plant[1])
+            if len(self._models) > 8:
+                self._models.clear()
+            self._models[key] = GyroptoModel(device, self.model.hydro, dof=4)
+        return self._models[key]
+
+    def choose(self, stamp: float, command: float, plant: tuple[float, float], every: float, horizon: float,
+               slack: float, rate_max: float, peak_frequency: float = 0.0, candidates=CANDIDATES) -> Choice | None:
+        """A new choice at ``stamp`` [s] from the present command [N m s] and ``plant`` (Jp, c_g); None (and the
+        previous choice dropped) when the state estimate, the preview or ω0 is not there yet."""
+        from gyropto_ros.model.integrator import Stepper
+
+        start, end = self.needs(stamp, horizon)
+        omega0 = float("nan")
+        if self.observer.ready and len(self.ring) > 1 and self.preview.covers(start, end):
+            omega0 = peak_frequency if peak_frequency > 0.0 else self.preview.peak_frequency()
+        if not omega0 > 0.0:
+            self.choice = None
+            return None
+        model = self.model_for(plant)
+        # the prediction's output period: the measurements' mean period over the ring-speed history
+        period = max((self.ring[-1][0] - self.ring[0][0]) / (len(self.ring) - 1), 1e-3)
+        n_sub = max(1, int(math.ceil(period / self.step - 1e-9)))
+        stepper = Stepper(model, period / n_sub)
+        excitation = self.filter.table(*self.preview.samples(start, end))
+        x0 = self.observer.state()
+        history_t = np.array([r[0] for r in self.ring])
+        history_v = np.array([r[1] for r in self.ring])
+        shares, energies = [], []
+        for cc in candidates:
+            t, x, records = stamp, x0, []
+            value = command
+            while t < stamp + horizon - 1e-9:  # the slew toward cc, then cc held
+                if value != cc:
+                    value = min(max(cc, value - rate_max * SLEW_STEP), value + rate_max * SLEW_STEP)
+                    length = SLEW_STEP
+                else:
+                    length = stamp + horizon - t
+                length = min(length, stamp + horizon - t)
+                m = max(1, int(round(length / period)))
+                rec, x, _ = stepper.run(t, x, m * period, value, excitation, record_every=n_sub)
+                records.append(rec)
+                t += m * period
+            states = np.vstack([x0[None, :], *records])
+            power = model.generator_power(states)
+            energy = float(np.sum(0.5 * (power[1:] + power[:-1])) * period)
+            v0, v1 = model.joint_velocities(states[0]), model.joint_velocities(states[-1])
+            energy += 0.5 * (model.device.inertia_ring_free * (v1[2] ** 2 - v0[2] ** 2)
+                             + model.device.inertia_flywheel_polar * (v1[4] ** 2 - v0[4] ** 2))
+            ring = np.concatenate([history_v, model.joint_velocities(states[1:])[:, 2]])
+            times = np.concatenate([history_t, stamp + period * np.arange(1, len(states))])
+            shares.append(float(np.mean(sync_mask(times, ring, omega0)[len(history_v):])))
+            energies.append(energy)
+        top = max(shares)
+        best = max((i for i in range(len(candidates)) if shares[i] >= top - slack), key=lambda i: energies[i])
+        self.choice = Choice(stamp, float(candidates[best]), tuple(shares), tuple(energies), omega0)
+        self.next_choice = stamp + every
+        return self.choice

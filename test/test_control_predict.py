@@ -1,0 +1,190 @@
+"""The law's predictive mode (control/predict.py): the state observer, the wave preview, the planner's
+prediction and choice, and the Controller's use of it (degrading to the law without a preview)."""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from gyropto_ros.control import Controller, load_controller_config
+from gyropto_ros.control.predict import CANDIDATES, SPAN, Planner, StateObserver, WavePreview
+from gyropto_ros.jobs import evaluate
+from gyropto_ros.model.integrator import Stepper
+from gyropto_ros.model.sensors import quantise
+
+SEA = evaluate.Sea(0.45, 1.95, 1)  # a tuning sea
+PERIOD = 0.005
+
+
+@lru_cache(maxsize=1)
+def run(duration: float = 30.0, cc: float = 0.01):
+    """A batch run at a fixed c_c: (plant, spectrum, times, states at the control instants)."""
+    plant, sim = evaluate.assemble(())
+    spectrum, excitation = evaluate._excitation(SEA, plant.hydro, duration)
+    model = plant.model
+    stepper = Stepper(model, PERIOD / 5)
+    x0 = plant.seed_state(float(spectrum.peak_frequency))
+    rec, _, _ = stepper.run(0.0, x0, duration, cc, excitation, record_every=5)
+    states = np.vstack([x0[None, :], rec])
+    return plant, spectrum, PERIOD * np.arange(len(states)), states
+
+
+def measured(model, state):
+    """The encoder angles (contract order, 4096 counts/rev, wrapped) of one state."""
+    angles = quantise(model.joint_positions(state), [4096] * 5)
+    return (angles + math.pi) % (2 * math.pi) - math.pi
+
+
+def test_the_observer_finds_the_whole_state_from_quantised_wrapped_angles():
+    plant, _, t, states = run()
+    observer = StateObserver(plant.model)
+    errors = []
+    for k in range(len(t)):
+        observer.observe(t[k], measured(plant.model, states[k]))
+        if k in (2000, 3000, 4000, 5000, 6000):
+            errors.append(observer.state() - states[k])
+    e = np.abs(np.array(errors))
+    # angles: to a few quanta, ψ and ϑ unwrapped continuously (no turn lost while they turned many times); their
+    # offset is a whole number of turns, the wrap of the first sample (the model uses sin ψ, cos ψ and ϑ̇ only)
+    turns = e[:, 2:4] / (2 * math.pi)
+    assert np.max(e[:, :2]) < 5e-3 and np.max(np.abs(turns - np.round(turns))) * 2 * math.pi < 5e-3
+    assert np.ptp(np.round(turns), axis=0).max() == 0
+    assert np.max(e[:, 4:8]) < 0.06  # rates [rad/s] (the cubic fit of 200 ms of quantised angles: RMS ≈ 0.015)
+    radiation = np.abs(states[[2000, 3000, 4000, 5000, 6000]][:, 8:])
+    assert np.max(e[:, 8:]) < 0.1 * np.max(radiation)  # integrated from the estimated float rates
+
+
+def test_the_observer_restarts_its_fit_after_a_gap_and_on_a_non_finite_angle():
+    plant, _, t, states = run()
+    observer = StateObserver(plant.model)
+    for k in range(SPAN):
+        observer.observe(t[k], measured(plant.model, states[k]))
+    assert observer.ready
+    observer.observe(t[SPAN] + 0.5, measured(plant.model, states[SPAN]))  # 0.5 s gap
+    assert not observer.ready
+    for k in range(SPAN + 1, 2 * SPAN):
+        observer.observe(t[k] + 0.5, measured(plant.model, states[k]))
+    assert observer.ready
+    observer.observe(t[2 * SPAN] + 0.5, [float("nan")] * 5)
+    assert not observer.ready and not np.any(observer.states[0])
+
+
+def test_the_wave_preview_keeps_a_gap_free_grid_and_refuses_bad_samples():
+    w = WavePreview(0.02)
+    assert not w.add(0.013, 0.1) and not w.add(0.02, float("nan")) and not w.add(float("inf"), 0.0)
+    assert w.rejected == 3
+    for i in range(100):
+        assert w.add(0.02 * i, math.sin(i))
+    assert w.add(0.02 * 50, 9.0)  # a republished sample: already held, unchanged
+    assert w.covers(0.0, 1.98) and not w.covers(0.0, 2.0) and not w.covers(-0.02, 1.0)
+    stamps, eta = w.samples(0.5, 1.0)
+    assert np.allclose(stamps, 0.02 * np.arange(25, 51)) and np.allclose(eta, np.sin(np.arange(25, 51)))
+    w.add(0.02 * 150, 1.0)  # a gap: the buffer restarts from this sample
+    assert not w.covers(0.0, 1.0) and w.covers(3.0, 3.0)
+    for i in range(151, 151 + int(250 / 0.02)):  # more than the memory: the oldest go
+        w.add(0.02 * i, 0.0)
+    assert len(w.eta) == int(200 / 0.02) and not w.covers(3.0, 3.0)
+
+
+def test_the_preview_peak_frequency_finds_a_harmonic_sea():
+    w = WavePreview(0.02)
+    assert math.isnan(w.peak_frequency())
+    for i in range(int(100 / 0.02)):
+        w.add(0.02 * i, 0.3 * math.cos(2.7 * 0.02 * i))
+    assert w.peak_frequency() == pytest.approx(2.7, rel=0.03)
+
+
+def planner_with_truth(horizon: float = 8.0):
+    """A planner fed the true run's angles up to 20 s and the sea's elevation to 20 s + horizon + 2 s."""
+    plant, spectrum, t, states = run()
+    planner = Planner(plant.model)
+    k_now = int(round(20.0 / PERIOD))
+    for k in range(k_now + 1):
+        planner.observe(t[k], measured(plant.model, states[k]))
+    for i in range(int((20.0 + horizon + 2.5) / 0.02)):
+        planner.preview.add(0.02 * i, float(spectrum.elevation(0.02 * i)))
+    return plant, spectrum, planner, t[k_now], states[k_now]
+
+
+def test_the_planner_predicts_what_the_device_does_from_its_estimate():
+    plant, spectrum, planner, now, x_true = planner_with_truth()
+    device = plant.device
+    plan = (device.inertia_flywheel_polar, device.generator_cg)
+    omega0 = float(spectrum.peak_frequency)
+    choice = planner.choose(now, 0.01, plan, 4.0, 8.0, 1.0, 1.0e9, omega0, candidates=(0.01, 0.03))
+    # the same candidates simulated from the true state on the true excitation
+    _, excitation = evaluate._excitation(SEA, plant.hydro, 40.0)
+    stepper = Stepper(plant.model, PERIOD / 5)
+    truth = []
+    for cc in (0.01, 0.03):
+        rec, _, _ = stepper.run(now, x_true, 8.0, cc, excitation, record_every=5)
+        s = np.vstack([x_true[None, :], rec])
+        p = plant.model.generator_power(s)
+        energy = float(np.sum(0.5 * (p[1:] + p[:-1])) * PERIOD)
+        energy += float(evaluate.spin_energy(plant.model, s[-1:])[0] - evaluate.spin_energy(plant.model, s[:1])[0])
+        truth.append(energy)
+    assert choice.energies == pytest.approx(truth, rel=0.05)
+    assert choice.energies[0] != pytest.approx(choice.energies[1], rel=0.05)  # the candidates differ
+    assert choice.coupling_cc == (0.01, 0.03)[int(np.argmax(choice.energies))]  # slack 1: energy alone
+
+
+def test_the_planner_holds_the_band_first_and_then_takes_the_energy():
+    plant, spectrum, planner, now, _ = planner_with_truth()
+    plan = (plant.device.inertia_flywheel_polar, plant.device.generator_cg)
+    choice = planner.choose(now, 0.01, plan, 4.0, 8.0, 0.05, 0.05, float(spectrum.peak_frequency))
+    shares, energies = np.array(choice.shares), np.array(choice.energies)
+    allowed = shares >= shares.max() - 0.05
+    assert choice.coupling_cc == CANDIDATES[int(np.flatnonzero(allowed)[np.argmax(energies[allowed])])]
+    assert planner.next_choice == pytest.approx(now + 4.0) and not planner.due(now + 3.9) and planner.due(now + 4.0)
+
+
+def test_the_planner_makes_no_choice_without_a_preview_that_covers_the_horizon():
+    plant, spectrum, planner, now, _ = planner_with_truth(horizon=8.0)
+    plan = (plant.device.inertia_flywheel_polar, plant.device.generator_cg)
+    assert planner.choose(now, 0.01, plan, 4.0, 12.0, 0.05, 0.05, float(spectrum.peak_frequency)) is None
+    assert planner.choice is None
+    # and with ω0 to be found from the preview, too short a record gives none either
+    assert planner.choose(now, 0.01, plan, 4.0, 8.0, 0.05, 0.05, 0.0) is None
+
+
+def controller_commands(plan_model, wave: bool, duration: float = 30.0):
+    """The Controller's commands over the run's angles (the run's own c_c applied throughout)."""
+    plant, spectrum, t, states = run()
+    config = load_controller_config().replace(law_plan_every=4.0, law_plan_horizon=8.0,
+                                              law_plan_peak_frequency=float(spectrum.peak_frequency))
+    core = Controller(config, plan_model=plan_model)
+    out, sent = [], 0
+    for k in range(int(duration / PERIOD)):
+        if wave:
+            while sent * 0.02 <= t[k] + 12.0:
+                core.on_wave_sample(sent * 0.02, float(spectrum.elevation(sent * 0.02)))
+                sent += 1
+        out.append(core.on_measurement(t[k], measured(plant.model, states[k]), 0.01).coupling_cc)
+    return core, np.array(out)
+
+
+def test_without_the_wave_preview_the_predictive_mode_is_the_law_exactly():
+    plant = run()[0]
+    _, law = controller_commands(None, wave=False)
+    core, predictive = controller_commands(plant.model, wave=False)
+    assert np.array_equal(law, predictive)
+    assert math.isnan(core.law.state.terms["plan"])
+
+
+def test_with_the_preview_the_controller_commands_the_choices_within_its_limits():
+    plant = run()[0]
+    _, law = controller_commands(None, wave=True)
+    core, predictive = controller_commands(plant.model, wave=True)
+    assert not np.array_equal(law, predictive)
+    choice = core.planner.choice
+    assert choice is not None and core.law.state.terms["plan"] == choice.coupling_cc
+    config = core.config
+    assert np.all(np.abs(np.diff(predictive)) <= config.coupling_cc_rate_max * config.watchdog_timeout + 1e-12)
+    assert np.all((predictive >= config.coupling_cc_min) & (predictive <= config.coupling_cc_max))
+    # a time jump forgets the state estimate and the choice; the law's command stands until the next choice
+    plant_, spectrum, t, states = run()
+    core.on_measurement(t[-1] + 5.0, measured(plant.model, states[-1]), 0.01)
+    assert core.planner.choice is None and not core.planner.observer.ready
