@@ -8,6 +8,10 @@ command is fed back as the next sample's ``cc_applied``, so the law's moves make
 discretisation cache miss as they do live. Each call is timed with ``perf_counter_ns``; reported: p50,
 p99, max [µs], and the p99 of the calls whose c_c changed (cache misses). Goal: p99 ≤ 200 µs.
 
+``--predictive`` also runs the law's predictive mode (``law_plan_every`` 4 s, its model of the configured device,
+the sea's elevation 20 s ahead on a 50 Hz grid, the sea's ω0 given) on the same stream, after the law alone as
+the baseline of the same run: the calls that make a choice (one per 4 s) are reported apart from the others.
+
 Prints one JSON line, then a table. ``--duration 2`` is a quick smoke run.
 """
 
@@ -46,28 +50,47 @@ def measurement_stream(duration: float):
     x0 = model.initial_state(ring=3.5, ring_speed=-sea.peak_frequency)
     r = simulate(model, excitation, duration, 0.005, coupling_cc=0.01, x0=x0)
     sensors = SensorModel(SensorConfig((4096,) * 5, (1e-4,) * 5, (0.0,) * 5, 1))
-    return r.t, np.array([sensors.measure(p, v)[0] for p, v in zip(r.positions, r.velocities, strict=True)])
+    measured = np.array([sensors.measure(p, v)[0] for p, v in zip(r.positions, r.velocities, strict=True)])
+    return r.t, measured, sea, model
 
 
-def bench(duration: float) -> dict:
+def bench(duration: float, predictive: bool = False, stream=None) -> dict:
     from gyropto_ros.control import Controller, load_controller_config
 
-    t, z = measurement_stream(duration)
-    ctrl = Controller(load_controller_config())
+    t, z, sea, model = stream or measurement_stream(duration)
+    config = load_controller_config()
+    eta = None
+    if predictive:
+        config = config.replace(law_plan_every=4.0, law_plan_peak_frequency=float(sea.peak_frequency))
+        eta = sea.elevation(0.02 * np.arange(int((duration + 20.0) / 0.02) + 1))
+    ctrl = Controller(config, plan_model=model if predictive else None)
     times = np.empty(len(t))
     changed = np.zeros(len(t), bool)
+    chose = np.zeros(len(t), bool)
     cc = ctrl.command
+    sent = 0
     for k in range(len(t)):
+        if predictive:  # the preview arrives between measurements (its own callback), outside the timing
+            while sent < len(eta) and sent * 0.02 <= t[k] + 20.0:
+                ctrl.on_wave_sample(sent * 0.02, float(eta[sent]))
+                sent += 1
         before = cc
+        last_choice = ctrl.planner.next_choice if predictive else None
         t0 = time.perf_counter_ns()
         cc = ctrl.on_measurement(t[k], z[k], cc).coupling_cc
         times[k] = (time.perf_counter_ns() - t0) * 1e-3
         changed[k] = cc != before
+        chose[k] = predictive and ctrl.planner.next_choice != last_choice
     warm = len(t) // 10  # skip the first 10 % (start-up, import warm-up)
-    steady = times[warm:]
-    miss = times[warm:][changed[warm:]]
+    steady = times[warm:][~chose[warm:]]
+    miss = times[warm:][changed[warm:] & ~chose[warm:]]
+    choices = times[warm:][chose[warm:]]
     return {
-        "what": "controller compute per measurement (Controller.on_measurement)",
+        "what": "controller compute per measurement (Controller.on_measurement)" + (
+            ", predictive mode" if predictive else ""),
+        "choices": int(choices.size),
+        "choice_p50_ms": float(np.percentile(choices, 50)) * 1e-3 if choices.size else float("nan"),
+        "choice_max_ms": float(choices.max()) * 1e-3 if choices.size else float("nan"),
         "measurements": int(len(t)),
         "p50_us": float(np.percentile(steady, 50)),
         "p99_us": float(np.percentile(steady, 99)),
@@ -86,13 +109,21 @@ def bench(duration: float) -> dict:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=120.0, help="seconds of 200 Hz measurements (default 120)")
+    p.add_argument("--predictive", action="store_true", help="also the predictive mode (after the law alone)")
     args = p.parse_args(argv)
-    res = bench(args.duration)
-    print(json.dumps(res))
-    print("| what | p50 µs | p99 µs | max µs | p99 µs (c_c changed) | goal |")
-    print("|---|---|---|---|---|---|")
-    print(f"| {res['what']} | {res['p50_us']:.0f} | {res['p99_us']:.0f} | {res['max_us']:.0f} | "
-          f"{res['p99_us_cc_changed']:.0f} | p99 ≤ {GOAL_P99_US:.0f} |")
+    stream = measurement_stream(args.duration)
+    runs = [bench(args.duration, stream=stream)]
+    if args.predictive:
+        runs.append(bench(args.duration, predictive=True, stream=stream))
+        runs[1]["p99_ratio_to_law"] = runs[1]["p99_us"] / runs[0]["p99_us"]
+    print(json.dumps(runs[0] if len(runs) == 1 else runs))
+    print("| what | p50 µs | p99 µs | max µs | p99 µs (c_c changed) | choices: p50 / max ms | goal |")
+    print("|---|---|---|---|---|---|---|")
+    for res in runs:
+        choices = (f"{res['choice_p50_ms']:.0f} / {res['choice_max_ms']:.0f} ({res['choices']})" if res["choices"]
+                   else "—")
+        print(f"| {res['what']} | {res['p50_us']:.0f} | {res['p99_us']:.0f} | {res['max_us']:.0f} | "
+              f"{res['p99_us_cc_changed']:.0f} | {choices} | p99 ≤ {GOAL_P99_US:.0f} (without the choices) |")
     return 0
 
 

@@ -55,6 +55,7 @@ SEGMENT = 20.0  # [s] segment of the piecewise-constant hindsight schedule
 LOOKAHEAD = 20.0  # [s] the greedy search scores each segment's value over the segment and this long after
 FIXED_SWEEP = (0.005, 0.006, 0.0075, 0.009, 0.01, 0.0125, 0.015, 0.02, 0.025, 0.03, 0.052, 0.1)  # [N m s]
 PIECEWISE_VALUES = (0.005, 0.0075, 0.01, 0.015, 0.02, 0.03, 0.052, 0.1)  # [N m s] candidates per segment
+WAVE_PREVIEW = 20.0  # [s] how far the wave stream's elevation leads the clock for the law's predictive mode
 SYNC_FIRST_SLACK = 0.05  # the sync-first bound takes the most energy among the values whose in-band share of
 #                          a segment and its lookahead is within this of the best value's
 BOUNDS = {"schedule": "piecewise bound", "sync schedule": "sync-first bound"}  # policy → label
@@ -183,15 +184,25 @@ def _excitation(sea: Sea, hydro, duration: float):
     return spectrum, SpectralExcitation(hydro, spectrum).tabulate(0.0, duration + LOOKAHEAD + 1.0, 0.01)
 
 
-def _law(run: Run, sim, period: float):
-    """The controller callback of ``simulate``: sensors → (jitter, drops) → Controller → driver gain."""
+def _law(run: Run, sim, period: float, spectrum=None):
+    """The controller callback of ``simulate``: sensors → (jitter, drops) → Controller → driver gain. With the
+    predictive mode on (``law_plan_every`` > 0) the Controller has the configured device's model and the sea's
+    elevation on the wave stream's 50 Hz grid, ``WAVE_PREVIEW`` s ahead of each measurement, and (unless the
+    configuration sets one) the sea's peak frequency as ``law_plan_peak_frequency``."""
     from gyropto_ros.control import Controller, load_controller_config
     from gyropto_ros.model.sensors import SensorConfig, SensorModel
 
     config = load_controller_config()
     if run.overrides:
         config = config.replace(**dict(run.overrides))
-    core = Controller(config)
+    predictive = config.law_plan_every > 0.0 and spectrum is not None
+    if predictive and config.law_plan_peak_frequency == 0.0:  # the programmed sea's ω0, as a flume's operator knows it
+        config = config.replace(law_plan_peak_frequency=float(spectrum.peak_frequency))
+    core = Controller(config, plan_model=assemble(())[0].model if predictive else None)
+    wave_period = sim.wave_sample_period
+    wave = {"next": 0}  # grid index of the next elevation sample to give
+    if predictive:
+        wave["eta"] = spectrum.elevation(wave_period * np.arange(int((run.duration + WAVE_PREVIEW) / wave_period) + 2))
     s, case = sim.sensor, run.case
     noise = s.position_noise
     if case.noise != 1.0:  # total σ × noise: quantisation q/√12 plus the position noise, the rest added here
@@ -202,6 +213,11 @@ def _law(run: Run, sim, period: float):
     state = {"command": config.coupling_cc_safe}
 
     def controller(t, positions, velocities, cc_applied):
+        if predictive:
+            last = min(int((t + WAVE_PREVIEW) / wave_period + 1e-9), len(wave["eta"]) - 1)
+            for i in range(wave["next"], last + 1):
+                core.on_wave_sample(i * wave_period, wave["eta"][i])
+            wave["next"] = max(wave["next"], last + 1)
         shift = case.jitter * period * rng.uniform(-1.0, 1.0) if case.jitter else 0.0
         dropped = case.drop and rng.uniform() < case.drop
         if not dropped:
@@ -224,7 +240,7 @@ def simulate_run(run: Run):
     x0 = plant.seed_state(omega0)
     if run.policy == "law":
         result = simulate(model, excitation, run.duration, period, coupling_cc=model.device.coupling_cc,
-                          controller=_law(run, sim, period), x0=x0, step=sim.physics_step)
+                          controller=_law(run, sim, period, spectrum), x0=x0, step=sim.physics_step)
     else:
         values = (run.schedule if run.policy in BOUNDS else (run.coupling_cc,))
         gain = run.case.driver_gain if run.policy == "fixed" else 1.0  # a schedule is of applied values
