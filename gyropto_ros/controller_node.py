@@ -1,9 +1,10 @@
 """controller_node: the slip estimator and semi-active c_c law on ROS 2 (a managed lifecycle node).
 
 Reads top to bottom: parameters → build the pure ``Controller`` → subscriptions → callbacks that call it →
-publishers. It knows only the topic contract (``gyropto_ros.io.contract``), never the simulator's code, so it
-faces the physical rig unchanged. Topics, the estimate's layout and the parameters: docs/interfaces.md;
-the law: docs/control.md.
+publishers. It knows only the topic contract (``gyropto_ros.io.contract``), never the simulator's code (its sea or
+its state), so it faces the physical rig unchanged. The predictive mode has a model of the device of its own
+(``plan_device_file``, built at configure) and takes the wave preview from ``wave/elevation`` when it comes.
+Topics, the estimate's layout and the parameters: docs/interfaces.md; the law: docs/control.md.
 
 - ``joint_states`` callback: one measurement → ``Controller.on_measurement`` → exactly one command on
   ``coupling/cc_command`` (std_msgs/Float64, or Float64MultiArray for ros2_control) and one estimate.
@@ -28,6 +29,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
+from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64, Float64MultiArray
 
@@ -71,6 +73,7 @@ class ControllerNode(LifecycleNode):
         _validate_node_parameters(self.params, self.where)
         self.config = ControllerConfig.from_mapping(self.params, f"parameters of {self.get_fully_qualified_name()}")
         self.joint_names = list(self.params["joint_names"])
+        self.plan_model = self._plan_model()  # a bad device file stops the start, as any bad parameter does
         self.sim_time = bool(self.get_parameter("use_sim_time").value)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)  # for the diagnostics period only
         self.controller: Controller | None = None
@@ -92,7 +95,8 @@ class ControllerNode(LifecycleNode):
 
     # -- lifecycle -----------------------------------------------------------------------------------
     def on_configure(self, state) -> TransitionCallbackReturn:
-        self.controller = Controller(self.config)
+        plan_model = self.plan_model
+        self.controller = Controller(self.config, plan_model=plan_model)
         if self.params["command_output"] == "float64":
             self.command_type = Float64
         else:
@@ -104,6 +108,9 @@ class ControllerNode(LifecycleNode):
                                                             contract.publisher_qos(contract.CONTROLLER_ESTIMATE))
         self.subs = [self.create_subscription(JointState, contract.JOINT_STATES, self.on_joint_states,
                                               contract.subscriber_qos(contract.JOINT_STATES))]
+        if plan_model is not None:  # the predictive mode's wave preview: optional, the law runs on without it
+            self.subs.append(self.create_subscription(PointStamped, contract.WAVE_ELEVATION, self.on_wave,
+                                                      contract.subscriber_qos(contract.WAVE_ELEVATION)))
         # the watchdog: a timer on the node's clock (wall on a rig, sim time under use_sim_time) that, each time it
         # fires, re-arms itself for the moment the measurements would go stale (on_timer)
         self.timer = self.create_timer(self.config.watchdog_timeout, self.on_timer, autostart=False)
@@ -200,7 +207,27 @@ class ControllerNode(LifecycleNode):
         self.get_logger().info(f"parameters changed: {changes}")
         return SetParametersResult(successful=True)
 
+    def _plan_model(self):
+        """The predictive mode's model of the device (``plan_device_file``; "" = no predictive mode), its
+        integrator compiled here rather than in the first measurement's callback."""
+        name = self.params["plan_device_file"]
+        if not name:
+            return None
+        from gyropto_ros.model.integrator import Stepper
+        from gyropto_ros.model.plant import build_plant
+
+        try:
+            model = build_plant(name, dof=4).model
+        except (OSError, ValueError) as e:  # a ConfigError names the file and the key already
+            raise ConfigError(f"plan_device_file = {name!r}{self.where}: {e}") from e
+        Stepper(model, 0.001).advance(0.0, model.initial_state(), 0.002, self.config.coupling_cc_safe)
+        return model
+
     # -- callbacks -----------------------------------------------------------------------------------
+    def on_wave(self, msg) -> None:
+        if self.active:
+            self.controller.on_wave_sample(stamp_seconds(msg.header.stamp), msg.point.z)
+
     def on_joint_states(self, msg) -> None:
         if not self.active:
             return

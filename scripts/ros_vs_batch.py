@@ -1,6 +1,8 @@
 """Batch and ROS agree: the law on held-out seas, once in the batch twin (``gyropto evaluate``'s ``run_policy``)
 and once closed loop through the ROS nodes (wave_node → sim_node → controller_node, lockstep, recorded), with
-the same sea, the same start and the same sensor model; the protocol's metrics of both, side by side.
+the same sea, the same start and the same sensor model; the protocol's metrics of both, side by side. The wave
+stream leads the clock by ``evaluate.WAVE_PREVIEW`` (the preview the batch gives the law's predictive mode) and
+the controller is given the sea's peak frequency, as in the batch.
 
     python scripts/ros_vs_batch.py [--seas 2 12 22] [--duration 120] [--out log/ros_vs_batch]
 
@@ -35,7 +37,7 @@ os.environ.setdefault("ROS_DOMAIN_ID", str(random.SystemRandom().randint(1, 230)
 RETENTION_TOLERANCE = 0.10  # absolute, on the sync retention over t ≥ SKIP
 POWER_TOLERANCE = 0.10  # relative, on the mean generator power over t ≥ SKIP
 DEFAULT_SEAS = (2, 12, 22)  # Hs 0.3 Tp 2.05, Hs 0.5 Tp 2.05, Hs 0.7 Tp 2.05 … see --seas
-RECORD_MARGIN = 30.0  # [s] of record beyond the run (wave_node's preview horizon is 8 s)
+RECORD_MARGIN = 30.0  # [s] of record beyond the run (more than the preview horizon below)
 
 
 def write_record(spectrum, duration: float, path: Path, rate: float = 50.0) -> Path:
@@ -75,16 +77,20 @@ def ros_metrics(bag: Path, model, omega0: float) -> dict:
 
 def run_ros(sea, duration: float, out: Path, plant, omega0: float) -> tuple[dict, float]:
     from gyropto_ros.io.closed_loop import ClosedLoop
-    from gyropto_ros.jobs.evaluate import RAMP
+    from gyropto_ros.jobs.evaluate import RAMP, WAVE_PREVIEW
     from gyropto_ros.waves import jonswap
 
     out.mkdir(parents=True, exist_ok=True)
     spectrum = jonswap(sea.hs, sea.tp, sea.gamma, sea.seed, ramp_duration=RAMP)
     record = write_record(spectrum, duration, out / "sea.csv")
     cal = plant.device.calibration
-    overrides = {"wave_node": {"record_csv": str(record)},
+    # the wave stream leads the clock as far as the batch gives the predictive mode its preview, and starts once the
+    # recorder, the controller and the sim have subscribed (the controller needs the stream from its first sample);
+    # the controller is told the sea's ω0 as the batch tells it (evaluate._law)
+    overrides = {"wave_node": {"record_csv": str(record), "preview_horizon": WAVE_PREVIEW, "wait_for_subscribers": 3},
                  "sim_node": {"initial_ring": cal.initial_ring, "initial_ring_speed": cal.initial_ring_speed * omega0,
-                              "sensor_seed": sea.seed}}
+                              "sensor_seed": sea.seed},
+                 "controller_node": {"law_plan_peak_frequency": omega0}}
     wall0 = time.monotonic()
     with ClosedLoop(out, "jonswap_default", duration=duration, overrides=overrides) as loop:
         loop.start()

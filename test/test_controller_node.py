@@ -6,6 +6,7 @@ import math
 import pytest
 from controller_rig import SAFE, Rig, seen
 
+from gyropto_ros.io import contract
 from gyropto_ros.io.processes import interrupt, ros_arguments, start
 
 pytestmark = pytest.mark.ros
@@ -161,6 +162,18 @@ def test_bad_parameter_refuses_to_start_with_exit_2_naming_it(tmp_path):
     assert "coupling_cc_max = -1.0 in parameters of /gyropto/controller_node: must be > 0" in log
 
 
+def test_a_missing_plan_device_file_refuses_to_start_with_exit_2_naming_it(tmp_path):
+    proc = start("controller_node", *ros_arguments({"plan_device_file": "no_such_device.yaml"}), log_dir=tmp_path)
+    try:
+        code = proc.wait(timeout=20)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    log = (tmp_path / "controller_node.log").read_text()
+    assert code == 2, log
+    assert "plan_device_file = 'no_such_device.yaml' (parameter of /gyropto/controller_node)" in log
+
+
 def test_rig_options_renamed_joints_and_float64_multi_array_commands(context, tmp_path):
     """A ros2_control rig: its own joint names and a forward_command_controller topic."""
     names = ["gimbal_pitch", "gimbal_yaw", "ring_joint", "spin_joint", "flywheel_joint"]
@@ -179,3 +192,38 @@ def test_rig_options_renamed_joints_and_float64_multi_array_commands(context, tm
         rig.close()
         code, _ = interrupt(proc)
     assert code == 0
+
+
+def test_with_a_wave_preview_the_predictive_mode_chooses_from_the_candidates(context, tmp_path):
+    """The wave/elevation subscription feeds the planner: with the sea ahead its choice shows in the diagnostics
+    (law_plan, one of the candidates); the other tests run without a wave stream, where the law alone commands."""
+    from geometry_msgs.msg import PointStamped
+
+    from gyropto_ros.control.predict import CANDIDATES
+    from gyropto_ros.io.convert import nanoseconds, set_stamp
+
+    proc = start("controller_node", *ros_arguments({"law_plan_horizon": 4.0, "law_plan_peak_frequency": 70.0 / 22.54,
+                                                     "watchdog_timeout": 0.5}), log_dir=tmp_path)
+    assert seen(context, proc), (tmp_path / "controller_node.log").read_text()
+    rig = Rig(context)
+    waves = rig.node.create_publisher(PointStamped, contract.WAVE_ELEVATION,
+                                      contract.publisher_qos(contract.WAVE_ELEVATION))
+    try:
+        assert rig.wait_connected() and rig.spin(10.0, lambda: waves.get_subscription_count() > 0)
+        for i in range(int(12.0 / 0.02) + 1):  # 12 s of a harmonic sea: the first 2 s choices' horizon and more
+            msg = PointStamped()
+            set_stamp(msg.header.stamp, nanoseconds(0.02 * i))
+            msg.point.z = 0.2 * math.sin(70.0 / 22.54 * 0.02 * i)
+            waves.publish(msg)
+        rig.spin(1.0)
+        rig.lockstep(int(3.0 / 0.005))
+
+        def chose():
+            values = [d[2].get("law_plan") for d in rig.diagnostics]
+            return any(v not in (None, "nan") and float(v) in CANDIDATES for v in values)
+
+        assert rig.spin(5.0, chose), rig.diagnostics[-1:]
+    finally:
+        rig.close()
+        code, _ = interrupt(proc)
+    assert code == 0, (tmp_path / "controller_node.log").read_text()

@@ -1,5 +1,6 @@
-"""The pure core never imports rclpy; the controller node never imports the simulator's code (model, waves,
-sim)."""
+"""The pure core never imports rclpy; the controller node never imports the simulator's code (waves, sim): the
+sea and the simulator's state stay outside it. It may build the device model (model/) of its own device file,
+for the predictive mode; a static import of it would load it even without that mode, so it is imported lazily."""
 
 import ast
 import subprocess
@@ -58,9 +59,9 @@ def internal_closure(start: str) -> set[str]:
     return seen
 
 
-def test_controller_node_imports_neither_model_nor_waves_statically():
+def test_controller_node_imports_neither_waves_nor_sim_statically():
     reach = internal_closure("gyropto_ros.controller_node")
-    bad = sorted(m for m in reach if m.startswith(("gyropto_ros.model", "gyropto_ros.waves", "gyropto_ros.sim.")))
+    bad = sorted(m for m in reach if m.startswith(("gyropto_ros.waves", "gyropto_ros.sim.")))
     assert not bad, f"controller_node reaches {bad}"
 
 
