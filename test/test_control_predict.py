@@ -87,6 +87,7 @@ def test_the_wave_preview_keeps_a_gap_free_grid_and_refuses_bad_samples():
     for i in range(151, 151 + int(250 / 0.02)):  # more than the memory: the oldest go
         w.add(0.02 * i, 0.0)
     assert len(w.eta) == int(200 / 0.02) and not w.covers(3.0, 3.0)
+    assert w.add(0.0, 0.5) and w.covers(0.0, 0.0) and len(w.eta) == 1  # a step back: a new stream
 
 
 def test_the_preview_peak_frequency_finds_a_harmonic_sea():

@@ -134,8 +134,9 @@ class WavePreview:
         self.rejected = 0
 
     def add(self, stamp: float, eta: float) -> bool:
-        """One sample; False (counted in ``rejected``) when off the grid, not finite, or not the next one after a
-        gap-free run (a gap or a step back restarts the buffer from this sample)."""
+        """One sample; False (counted in ``rejected``) when off the grid or not finite. A sample already held (a
+        republished preview) changes nothing; a gap, or a step back before the buffer (a stream restarted, a bag
+        replayed again), restarts the buffer from this sample."""
         dt = self.sample_period
         if not (math.isfinite(stamp) and math.isfinite(eta)):
             self.rejected += 1
@@ -144,8 +145,8 @@ class WavePreview:
         if abs(stamp - index * dt) > 1e-6 * dt:
             self.rejected += 1
             return False
-        if self.first is not None and index <= self.first + len(self.eta) - 1:
-            return True  # already held (a republished preview)
+        if self.first is not None and self.first <= index <= self.first + len(self.eta) - 1:
+            return True
         if self.first is None or index != self.first + len(self.eta):
             self.first, self.eta = index, []
         self.eta.append(float(eta))
