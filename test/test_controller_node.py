@@ -150,26 +150,25 @@ def test_deactivate_publishes_the_safe_cc_and_stops_answering(controller):
     assert len(rig.commands) == n + 1, "an inactive controller does not answer"
 
 
-def test_bad_parameter_refuses_to_start_with_exit_2_naming_it(tmp_path):
-    proc = start("controller_node", *ros_arguments({"coupling_cc_max": -1.0}), log_dir=tmp_path)
+def refused_start(parameters: dict, tmp_path) -> tuple[int, str]:
+    """(exit code, log) of a controller_node started with ``parameters`` that must stop it."""
+    proc = start("controller_node", *ros_arguments(parameters), log_dir=tmp_path)
     try:
         code = proc.wait(timeout=20)
     finally:
         if proc.poll() is None:
             proc.kill()
-    log = (tmp_path / "controller_node.log").read_text()
+    return code, (tmp_path / "controller_node.log").read_text()
+
+
+def test_bad_parameter_refuses_to_start_with_exit_2_naming_it(tmp_path):
+    code, log = refused_start({"coupling_cc_max": -1.0}, tmp_path)
     assert code == 2, log
     assert "coupling_cc_max = -1.0 in parameters of /gyropto/controller_node: must be > 0" in log
 
 
 def test_a_missing_plan_device_file_refuses_to_start_with_exit_2_naming_it(tmp_path):
-    proc = start("controller_node", *ros_arguments({"plan_device_file": "no_such_device.yaml"}), log_dir=tmp_path)
-    try:
-        code = proc.wait(timeout=20)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-    log = (tmp_path / "controller_node.log").read_text()
+    code, log = refused_start({"plan_device_file": "no_such_device.yaml"}, tmp_path)
     assert code == 2, log
     assert "plan_device_file = 'no_such_device.yaml' (parameter of /gyropto/controller_node)" in log
 
