@@ -69,7 +69,7 @@ def test_the_observer_restarts_its_fit_after_a_gap_and_on_a_non_finite_angle():
         observer.observe(t[k] + 0.5, measured(plant.model, states[k]))
     assert observer.ready
     observer.observe(t[2 * SPAN] + 0.5, [float("nan")] * 5)
-    assert not observer.ready and not np.any(observer.states[0])
+    assert not observer.ready and not np.any(observer.radiation_state)
 
 
 def test_the_wave_preview_keeps_a_gap_free_grid_and_refuses_bad_samples():

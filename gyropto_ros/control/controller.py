@@ -197,7 +197,11 @@ class Controller:
         planner.observe(stamp, positions)
         if c.law_plan_every == 0.0 or not trusted or self.law.state.terms.get("trusted") is not True:
             planner.choice = None
-        elif planner.due(stamp):
+        elif not planner.due(stamp):
+            pass  # the choice holds until the next one is due
+        elif not planner.can_choose(stamp, c.law_plan_horizon):
+            planner.choice = None  # no preview (or no state yet): the law's own target
+        else:
             planner.choose(stamp, self.command, self.law.plant(), c.law_plan_every, c.law_plan_horizon,
                            c.law_plan_slack, c.coupling_cc_rate_max, c.law_plan_peak_frequency)
         choice = planner.choice

@@ -32,12 +32,17 @@ import math
 import numpy as np
 
 from gyropto_ros.metrics import SYNC_WINDOW, sync_mask
+from gyropto_ros.model.dynamics import GyroptoModel
+from gyropto_ros.model.excitation import ElevationExcitation
+from gyropto_ros.model.integrator import Stepper
 
+TWO_PI = 2.0 * math.pi
 CANDIDATES = (0.005, 0.0075, 0.01, 0.015, 0.02, 0.03, 0.052, 0.1)  # [N m s] the values compared at each choice
 SPAN = 41  # samples of the cubic fit of each joint's angle (200 ms at 200 Hz)
 DEGREE = 3  # of that fit (RMS rate errors on quantised angles, 200 Hz: 0.013 rad/s float, 0.02 ring and flywheel)
 MAX_GAP = 0.05  # [s] a longer gap between samples restarts the fit
 SLEW_STEP = 0.1  # [s] the slew toward a candidate is predicted in steps of this length
+RING_CAPACITY = 8192  # ring speeds kept: the sync window's at up to 800 Hz
 SPAN_MARGIN = 0.1  # [s] of elevation beyond what the horizon needs, either side (whole output periods round up)
 PREVIEW_MEMORY = 200.0  # [s] elevation kept (the periodogram's record)
 PEAK_SMOOTHING = 0.15  # [rad/s] width of the periodogram's moving average
@@ -45,32 +50,36 @@ PEAK_RANGE = (1.0, 15.0)  # [rad/s] where the peak is looked for
 
 
 class StateObserver:
-    """The model's state from the measured joint angles (contract order φ1, φ3, ψ, θ, ϑ)."""
+    """The model's state from the measured joint angles (contract order φ1, φ3, ψ, θ, ϑ).
+
+    Per sample it only unwraps the angles, keeps the last ``SPAN`` of them, and steps the radiation states with
+    each interval's mean float rates (the angle's change over the interval: its quantisation noise does not
+    accumulate, the integral telescopes); the cubic fit that gives the angles and rates at the newest sample is
+    made when the state is asked for (``state``, once per choice)."""
 
     def __init__(self, model):
         self.model = model
-        # x' = A x + B v over dt with v held: x + (dt A + dt²/2 A² + dt³/6 A³) x + (dt + dt²/2 A + dt³/6 A²) B v,
-        # from the powers stacked once (the third-order Taylor of the exact step: ≤ 1e-5 at 5 ms)
-        self.radiation = []
-        for r in (model.rad_pitch, model.rad_yaw):
-            A2 = r.A @ r.A
-            self.radiation.append((np.vstack([r.A, A2, A2 @ r.A]), np.vstack([r.B, r.A @ r.B, A2 @ r.B])))
-        tau = np.arange(SPAN) - (SPAN - 1.0)  # in sample periods, relative to the newest
-        self.uniform_fit = np.linalg.pinv(np.vstack([tau ** d for d in range(DEGREE + 1)]).T)[:2]
+        # both radiation realisations as one system x' = A x + B (φ̇1, φ̇3), stepped over dt with the rates held:
+        # x ← Φ x + Γ v, Φ = I + dt A + dt²/2 A² + dt³/6 A³, Γ = (dt + dt²/2 A + dt³/6 A²) B (the third-order Taylor
+        # of the exact step: ≤ 1e-5 at 5 ms), made again only when dt changes
+        rp, ry = model.rad_pitch, model.rad_yaw
+        n = rp.n + ry.n
+        A, B = np.zeros((n, n)), np.zeros((n, 2))
+        A[:rp.n, :rp.n], A[rp.n:, rp.n:] = rp.A, ry.A
+        B[:rp.n, 0], B[rp.n:, 1] = rp.B, ry.B
+        self.radiation = (A, B)
+        self.discrete_step, self.phi, self.gamma = 0.0, np.eye(n), np.zeros((n, 2))
         self.reset()
 
     def reset(self) -> None:
-        self.stamps = np.zeros(SPAN)
-        self.angles = np.zeros((SPAN, 5))  # unwrapped, oldest first
+        self.stamps = np.zeros(SPAN)  # a circular buffer: sample k in row k % SPAN
+        self.angles = np.zeros((SPAN, 5))  # unwrapped
+        self.written = 0  # samples written since the reset
         self.count = 0  # samples in the fit (≤ SPAN)
-        self.even = 0  # consecutive steps equal to the last one (the fit's rows are precomputed for them)
-        self.step = 0.0
-        self.fit = self.uniform_fit
-        self.last_raw: np.ndarray | None = None
-        self.unwrapped = np.zeros(5)
-        self.values = np.zeros(5)
-        self.rates = np.zeros(5)
-        self.states = [np.zeros(r[1].shape[1]) for r in self.radiation]
+        self.last_raw: list[float] | None = None
+        self.unwrapped = [0.0] * 5
+        self.mean_rates = [0.0] * 5  # over the last interval [rad/s]
+        self.radiation_state = np.zeros(self.radiation[0].shape[0])
         self.last_stamp: float | None = None
 
     @property
@@ -78,50 +87,54 @@ class StateObserver:
         return self.count == SPAN
 
     def observe(self, stamp: float, positions) -> None:
-        a = np.array(positions[:5], dtype=float)
-        if not np.all(np.isfinite(a)):
+        # plain floats: five values per sample cost less than numpy's per-call overhead
+        a = [float(p) for p in positions[:5]]
+        if not math.isfinite(sum(a)):  # a NaN or an infinity among them
             self.reset()
             return
         if self.last_stamp is not None and not 0.0 < stamp - self.last_stamp <= MAX_GAP:
-            self.count = self.even = 0  # the fit restarts; the radiation states run on with the last rates
+            self.count = 0  # the fit restarts; the radiation states run on with the last rates
             self.last_raw = None
         dt = 0.0 if self.last_stamp is None else min(stamp - self.last_stamp, MAX_GAP)
-        if dt > 0.0 and abs(dt - self.step) <= 1e-9 * dt:
-            self.even += 1
-        else:
-            self.even, self.step = 0, dt
         if self.last_raw is None:
             self.unwrapped = a
         else:
-            step = a - self.last_raw
-            self.unwrapped = self.unwrapped + step - 2.0 * math.pi * np.round(step / (2.0 * math.pi))
+            steps = [x - y for x, y in zip(a, self.last_raw, strict=True)]
+            steps = [s - TWO_PI * round(s / TWO_PI) for s in steps]
+            self.unwrapped = [u + s for u, s in zip(self.unwrapped, steps, strict=True)]
+            self.mean_rates = [s / dt for s in steps]
         self.last_raw, self.last_stamp = a, float(stamp)
-        self.stamps[:-1], self.stamps[-1] = self.stamps[1:], stamp
-        self.angles[:-1], self.angles[-1] = self.angles[1:], self.unwrapped
+        row = self.written % SPAN
+        self.stamps[row] = stamp
+        self.angles[row] = self.unwrapped
+        self.written += 1
         self.count = min(self.count + 1, SPAN)
         if dt > 0.0:
             self._advance_radiation(dt)
-        if self.ready:
-            if self.even >= SPAN - 2:  # evenly spaced: the fit's rows precomputed (in units of the step)
-                if self.even == SPAN - 2:
-                    self.fit = self.uniform_fit / np.array([[1.0], [self.step]])
-                fit = self.fit
-            else:
-                tau = self.stamps - stamp
-                fit = np.linalg.pinv(np.vstack([tau ** d for d in range(DEGREE + 1)]).T)[:2]
-            self.values, self.rates = fit @ self.angles
 
     def _advance_radiation(self, dt: float) -> None:
-        w = np.array([dt, 0.5 * dt * dt, dt ** 3 / 6.0])
-        for i, ((powers, inputs), rate) in enumerate(zip(self.radiation, self.rates[:2], strict=True)):
-            x = self.states[i]
-            n = x.size
-            self.states[i] = x + w @ (powers @ x).reshape(3, n) + rate * (w @ inputs)
+        if abs(dt - self.discrete_step) > 1e-9 * dt:  # (stamps n·T differ from T in their last bits)
+            A, B = self.radiation
+            A2 = A @ A
+            self.phi = np.eye(A.shape[0]) + dt * A + 0.5 * dt * dt * A2 + dt ** 3 / 6.0 * (A2 @ A)
+            self.gamma = (dt * np.eye(A.shape[0]) + 0.5 * dt * dt * A + dt ** 3 / 6.0 * A2) @ B
+            self.discrete_step = dt
+        self.radiation_state = self.phi @ self.radiation_state + self.gamma @ self.mean_rates[:2]
+
+    def fit(self) -> tuple[np.ndarray, np.ndarray]:
+        """(angles [rad], rates [rad/s]) at the newest sample: the cubic least-squares fit of the last ``SPAN``
+        (``ready``)."""
+        order = (self.written + np.arange(SPAN)) % SPAN  # oldest first
+        tau = self.stamps[order] - self.stamps[order[-1]]
+        scale = max(-tau[0], 1e-9)  # in units of the span, for a well-conditioned basis
+        basis = np.vstack([(tau / scale) ** d for d in range(DEGREE + 1)]).T
+        coefficients = np.linalg.lstsq(basis, self.angles[order], rcond=None)[0]
+        return coefficients[0], coefficients[1] / scale
 
     def state(self) -> np.ndarray:
-        """[φ1, φ3, ψ, ϑ, φ̇1, φ̇3, ψ̇, ϑ̇, radiation…] at the newest sample (4-DOF model layout)."""
-        p, v = self.values, self.rates
-        return np.concatenate([[p[0], p[1], p[2], p[4], v[0], v[1], v[2], v[4]], *self.states])
+        """[φ1, φ3, ψ, ϑ, φ̇1, φ̇3, ψ̇, ϑ̇, radiation…] at the newest sample (4-DOF model layout; ``ready``)."""
+        p, v = self.fit()
+        return np.concatenate([[p[0], p[1], p[2], p[4], v[0], v[1], v[2], v[4]], self.radiation_state])
 
 
 class WavePreview:
@@ -199,8 +212,6 @@ class Planner:
     device (4-DOF); ``step``: the prediction's integration step [s]."""
 
     def __init__(self, model, step: float = 0.001):
-        from gyropto_ros.model.excitation import ElevationExcitation
-
         if model.dof != 4:
             raise ValueError("the predictive mode needs the 4-DOF model")
         self.model = model
@@ -208,7 +219,9 @@ class Planner:
         self.observer = StateObserver(model)
         self.preview = WavePreview()
         self.filter = ElevationExcitation(model.hydro, self.preview.sample_period)
-        self.ring: list[tuple[float, float]] = []  # (stamp, ψ̇ estimate) over the last sync window
+        # the ring's speed [rad/s] at the measurements [s] (a circular buffer: no allocation per sample)
+        self.ring_stamps, self.ring_rates = np.full(RING_CAPACITY, -np.inf), np.zeros(RING_CAPACITY)
+        self.ring_count = 0
         self.next_choice: float | None = None
         self.choice: Choice | None = None
         self.plant: tuple[float, float] | None = None  # (Jp, c_g) of the last model built
@@ -217,20 +230,24 @@ class Planner:
     def reset(self) -> None:
         """After a time jump or a fault: the state estimate and the choice are forgotten (the preview is kept)."""
         self.observer.reset()
-        self.ring.clear()
+        self.ring_stamps[:], self.ring_count = -np.inf, 0
         self.next_choice, self.choice = None, None
 
     def observe(self, stamp: float, positions) -> None:
         self.observer.observe(stamp, positions)
-        if self.observer.ready:
-            self.ring.append((float(stamp), float(self.observer.rates[2])))
-            while self.ring and self.ring[0][0] <= stamp - SYNC_WINDOW:
-                del self.ring[0]
+        if self.observer.count > 1:  # the ring's mean speed over the interval (its 10 s mean is exact)
+            i = self.ring_count % RING_CAPACITY
+            self.ring_stamps[i], self.ring_rates[i] = stamp, self.observer.mean_rates[2]
+            self.ring_count += 1
 
     def needs(self, stamp: float, horizon: float) -> tuple[float, float]:
         """The span of elevation stamps [s] a choice at ``stamp`` needs."""
         return (stamp - self.filter.history - SPAN_MARGIN,
                 stamp + horizon + self.filter.preview + SPAN_MARGIN)
+
+    def can_choose(self, stamp: float, horizon: float) -> bool:
+        """The state estimate is there and the preview covers what a choice at ``stamp`` needs (cheap)."""
+        return self.observer.ready and self.ring_count > 1 and self.preview.covers(*self.needs(stamp, horizon))
 
     def due(self, stamp: float) -> bool:
         return self.next_choice is None or stamp >= self.next_choice - 1e-9
@@ -239,8 +256,6 @@ class Planner:
         """The device model with (Jp [kg m²], c_g [N m s]) = ``plant`` (the last few kept)."""
         key = (round(plant[0], 6), round(plant[1], 9))
         if key not in self._models:
-            from gyropto_ros.model.dynamics import GyroptoModel
-
             device = dataclasses.replace(self.model.device, inertia_flywheel_polar=plant[0], generator_cg=plant[1])
             if len(self._models) > 8:
                 self._models.clear()
@@ -251,24 +266,23 @@ class Planner:
                slack: float, rate_max: float, peak_frequency: float = 0.0, candidates=CANDIDATES) -> Choice | None:
         """A new choice at ``stamp`` [s] from the present command [N m s] and ``plant`` (Jp, c_g); None (and the
         previous choice dropped) when the state estimate, the preview or ω0 is not there yet."""
-        from gyropto_ros.model.integrator import Stepper
-
         start, end = self.needs(stamp, horizon)
         omega0 = float("nan")
-        if self.observer.ready and len(self.ring) > 1 and self.preview.covers(start, end):
+        if self.can_choose(stamp, horizon):
             omega0 = peak_frequency if peak_frequency > 0.0 else self.preview.peak_frequency()
         if not omega0 > 0.0:
             self.choice = None
             return None
         model = self.model_for(plant)
         # the prediction's output period: the measurements' mean period over the ring-speed history
-        period = max((self.ring[-1][0] - self.ring[0][0]) / (len(self.ring) - 1), 1e-3)
+        order = np.argsort(self.ring_stamps)  # oldest first; the unfilled slots (-inf) ahead of them
+        recent = order[self.ring_stamps[order] > stamp - SYNC_WINDOW]
+        history_t, history_v = self.ring_stamps[recent], self.ring_rates[recent]
+        period = max((history_t[-1] - history_t[0]) / max(len(history_t) - 1, 1), 1e-3)
         n_sub = max(1, int(math.ceil(period / self.step - 1e-9)))
         stepper = Stepper(model, period / n_sub)
         excitation = self.filter.table(*self.preview.samples(start, end))
         x0 = self.observer.state()
-        history_t = np.array([r[0] for r in self.ring])
-        history_v = np.array([r[1] for r in self.ring])
         shares, energies = [], []
         for cc in candidates:
             t, x, records = stamp, x0, []
