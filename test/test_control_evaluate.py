@@ -36,7 +36,7 @@ def test_the_fixed_sweep_has_twelve_values_with_0005_and_the_seed_value():
     assert len(ev.FIXED_SWEEP) >= 12 and 0.005 in ev.FIXED_SWEEP and 0.052 in ev.FIXED_SWEEP
     names = {c.name for c in CASES}
     assert {"c_g +20 %", "c_g -20 %", "Jp +20 %", "Jp -20 %", "driver +20 %", "driver -20 %", "noise x3",
-            "jitter + 5 % drops"} <= names
+            "jitter + 5 % drops", "float inertia +20 %", "float inertia -20 %"} <= names
 
 
 def agg(ret, power):

@@ -8,7 +8,8 @@ against the best that hindsight allows:
   (Hs, Tp) pair and no seed is shared (``check_disjoint``, tested). Each sea's steepness Hs/Lp (deep-water
   Lp = g Tp²/2π) is reported and flagged beyond ``STEEPNESS_LIMIT``, as is each run's float motion against
   the model's assumptions (``model.validity``).
-- **Cases.** ``CASES``: the nominal plant and the mismatches — c_g and Jp ± 20 % in the simulated device
+- **Cases.** ``CASES``: the nominal plant and the mismatches — c_g and Jp ± 20 % in the simulated device,
+  the float's inertia about the joint ± 20 % (an error of the predictive mode's own model of the device)
   (the controller keeps its configuration), the coupling driver's gain ± 20 % (applied = gain × command;
   the controller is told its own command), encoder noise × 3 (the angle-noise σ, quantisation included),
   and the measurement period's jitter (±20 % of the period) with 5 % of the samples dropped.
@@ -127,6 +128,7 @@ class Mismatch:
     name: str
     generator_cg: float = 1.0  # × the device's c_g
     inertia_flywheel_polar: float = 1.0  # × the device's Jp
+    inertia_float_lever: float = 1.0  # × the float's own inertia about the joint (what no controller identifies)
     driver_gain: float = 1.0  # applied c_c = gain × command
     noise: float = 1.0  # × the encoders' angle-noise σ (quantisation included)
     jitter: float = 0.0  # sample instants moved by ±jitter × period (uniform)
@@ -135,14 +137,17 @@ class Mismatch:
     @property
     def plant(self) -> tuple:
         return tuple((k, f) for k, f in (("generator_cg", self.generator_cg),
-                                         ("inertia_flywheel_polar", self.inertia_flywheel_polar)) if f != 1.0)
+                                         ("inertia_flywheel_polar", self.inertia_flywheel_polar),
+                                         ("inertia_float_lever", self.inertia_float_lever)) if f != 1.0)
 
 
 CASES = (Mismatch("nominal"),
          Mismatch("c_g +20 %", generator_cg=1.2), Mismatch("c_g -20 %", generator_cg=0.8),
          Mismatch("Jp +20 %", inertia_flywheel_polar=1.2), Mismatch("Jp -20 %", inertia_flywheel_polar=0.8),
          Mismatch("driver +20 %", driver_gain=1.2), Mismatch("driver -20 %", driver_gain=0.8),
-         Mismatch("noise x3", noise=3.0), Mismatch("jitter + 5 % drops", jitter=0.2, drop=0.05))
+         Mismatch("noise x3", noise=3.0), Mismatch("jitter + 5 % drops", jitter=0.2, drop=0.05),
+         Mismatch("float inertia +20 %", inertia_float_lever=1.2),
+         Mismatch("float inertia -20 %", inertia_float_lever=0.8))
 
 
 @dataclass(frozen=True)
