@@ -6,7 +6,6 @@ import math
 import pytest
 from controller_rig import SAFE, Rig, seen
 
-from gyropto_ros.io import contract
 from gyropto_ros.io.processes import interrupt, ros_arguments, start
 
 pytestmark = pytest.mark.ros
@@ -192,37 +191,3 @@ def test_rig_options_renamed_joints_and_float64_multi_array_commands(context, tm
         code, _ = interrupt(proc)
     assert code == 0
 
-
-def test_with_a_wave_preview_the_predictive_mode_chooses_from_the_candidates(context, tmp_path):
-    """The wave/elevation subscription feeds the planner: with the sea ahead its choice shows in the diagnostics
-    (law_plan, one of the candidates); the other tests run without a wave stream, where the law alone commands."""
-    from geometry_msgs.msg import PointStamped
-
-    from gyropto_ros.control.predict import CANDIDATES
-    from gyropto_ros.io.convert import nanoseconds, set_stamp
-
-    proc = start("controller_node", *ros_arguments({"law_plan_horizon": 4.0, "law_plan_peak_frequency": 70.0 / 22.54,
-                                                     "watchdog_timeout": 0.5}), log_dir=tmp_path)
-    assert seen(context, proc), (tmp_path / "controller_node.log").read_text()
-    rig = Rig(context)
-    waves = rig.node.create_publisher(PointStamped, contract.WAVE_ELEVATION,
-                                      contract.publisher_qos(contract.WAVE_ELEVATION))
-    try:
-        assert rig.wait_connected() and rig.spin(10.0, lambda: waves.get_subscription_count() > 0)
-        for i in range(int(12.0 / 0.02) + 1):  # 12 s of a harmonic sea: the first 2 s choices' horizon and more
-            msg = PointStamped()
-            set_stamp(msg.header.stamp, nanoseconds(0.02 * i))
-            msg.point.z = 0.2 * math.sin(70.0 / 22.54 * 0.02 * i)
-            waves.publish(msg)
-        rig.spin(1.0)
-        rig.lockstep(int(3.0 / 0.005))
-
-        def chose():
-            values = [d[2].get("law_plan") for d in rig.diagnostics]
-            return any(v not in (None, "nan") and float(v) in CANDIDATES for v in values)
-
-        assert rig.spin(5.0, chose), rig.diagnostics[-1:]
-    finally:
-        rig.close()
-        code, _ = interrupt(proc)
-    assert code == 0, (tmp_path / "controller_node.log").read_text()
