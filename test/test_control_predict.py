@@ -189,3 +189,31 @@ def test_with_the_preview_the_controller_commands_the_choices_within_its_limits(
     plant_, spectrum, t, states = run()
     core.on_measurement(t[-1] + 5.0, measured(plant.model, states[-1]), 0.01)
     assert core.planner.choice is None and not core.planner.observer.ready
+
+
+def test_the_time_a_choice_takes_is_not_counted_as_the_measurements_silence(monkeypatch):
+    """A choice holds the measurement call (~0.1 s); on a wall clock the watchdog would then find the last arrival
+    older than its timeout at once, and command the safe c_c, though the measurements were only queued."""
+    import time
+
+    plant = run()[0]
+    slow = Planner.choose
+
+    def choose(self, *args, **kwargs):
+        time.sleep(0.3)
+        return slow(self, *args, **kwargs)
+
+    monkeypatch.setattr(Planner, "choose", choose)
+    core, _ = controller_commands(plant.model, wave=True, duration=21.0)
+    _, spectrum, t, states = run()
+    for i in range(int(33.0 / 0.02), int(40.0 / 0.02)):  # the preview on (the helper gave it to 33 s)
+        core.on_wave_sample(0.02 * i, float(spectrum.elevation(0.02 * i)))
+    k = int(round(21.0 / PERIOD))
+    while core.planner.choice is None or core.planner.choice.stamp < 21.0:  # on to the next choice
+        core.on_measurement(t[k], measured(plant.model, states[k]), 0.01)
+        k += 1
+    stamp, last = t[k - 1], core.watchdog.last
+    assert core.planner.choice.stamp == stamp and last >= stamp + 0.3
+    timeout = core.config.watchdog_timeout
+    assert core.on_timer(stamp + 0.3 + 0.5 * timeout) is None
+    assert core.on_timer(last + timeout) is not None and core.stale

@@ -30,6 +30,7 @@ clock at reception [s] (the node's clock; the batch twin passes nothing and the 
 from __future__ import annotations
 
 import math
+import time
 from collections import deque
 from dataclasses import dataclass
 from enum import Enum
@@ -202,8 +203,13 @@ class Controller:
         elif not planner.can_choose(stamp, c.law_plan_horizon):
             planner.choice = None  # no preview (or no state yet): the law's own target
         else:
+            started = time.perf_counter()
             planner.choose(stamp, self.command, self.law.plant(), c.law_plan_every, c.law_plan_horizon,
                            c.law_plan_slack, c.coupling_cc_rate_max, c.law_plan_peak_frequency)
+            # the choice holds this call for ~0.1 s of wall time, while the measurements queue: the watchdog does
+            # not count the controller's own work as their silence (on a wall clock it would go stale at once)
+            if self.watchdog.last is not None:
+                self.watchdog.last += time.perf_counter() - started
         choice = planner.choice
         self.law.state.terms["plan"] = float("nan") if choice is None else choice.coupling_cc
         if choice is None:
