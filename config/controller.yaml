@@ -10,7 +10,8 @@
     safe_ack_timeout: 3.5            # [s] on deactivate/exit: wait this long for the safe c_c to be acknowledged
                                      #     (0.1 s with config/fastdds_profiles.xml, up to 3 s without: docs/rig.md)
     cc_applied_joint: coupling       # joint_states entry whose effort is the applied c_c; "" = the rig never reports it
-    plan_device_file: gyropto.yaml   # the predictive mode's model of the device (its Jp, c_g: the ones below)
+    plan_device_file: ""             # the predictive mode's model of the device, e.g. gyropto.yaml (its Jp, c_g: the
+                                     # ones below); "" = none: the node starts ~1 s faster and the law runs alone
     stamp_source: header             # header | arrival: judge stamps from header.stamp, or stamp on arrival
     # --- coupling range and defaults [N m s] ---
     coupling_cc_min: 0.005           # PLACEHOLDER hardware range of the magnetic coupling

@@ -142,7 +142,8 @@ CONTROLLER = (
           "c_c to be acknowledged", "s", gt=0),
     Param("cc_applied_joint", 'the joint_states entry whose effort is the applied c_c; "" = never reported'),
     Param("plan_device_file", "the device file (config/ or a path) of the predictive mode's model: float, "
-          "hydrodynamics, gearing; its Jp and c_g are replaced by this controller's (or the identified ones)"),
+          "hydrodynamics, gearing; its Jp and c_g are replaced by this controller's (or the identified ones); '' = "
+          "no model, no predictive mode"),
     Param("stamp_source", "judge header.stamp, or stamp a measurement on arrival (a driver that does not stamp)",
           choices=("header", "arrival")),
     # coupling

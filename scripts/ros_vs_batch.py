@@ -86,11 +86,11 @@ def run_ros(sea, duration: float, out: Path, plant, omega0: float) -> tuple[dict
     cal = plant.device.calibration
     # the wave stream leads the clock as far as the batch gives the predictive mode its preview, and starts once the
     # recorder, the controller and the sim have subscribed (the controller needs the stream from its first sample);
-    # the controller is told the sea's ω0 as the batch tells it (evaluate._law)
+    # the controller has the batch's device model and is told the sea's ω0, as the batch tells it (evaluate._law)
     overrides = {"wave_node": {"record_csv": str(record), "preview_horizon": WAVE_PREVIEW, "wait_for_subscribers": 3},
                  "sim_node": {"initial_ring": cal.initial_ring, "initial_ring_speed": cal.initial_ring_speed * omega0,
                               "sensor_seed": sea.seed},
-                 "controller_node": {"law_plan_peak_frequency": omega0}}
+                 "controller_node": {"plan_device_file": "gyropto.yaml", "law_plan_peak_frequency": omega0}}
     wall0 = time.monotonic()
     with ClosedLoop(out, "jonswap_default", duration=duration, overrides=overrides) as loop:
         loop.start()

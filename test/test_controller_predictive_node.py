@@ -25,7 +25,8 @@ def test_with_a_wave_preview_the_predictive_mode_chooses_from_the_candidates(con
     from gyropto_ros.control.predict import CANDIDATES
     from gyropto_ros.io.convert import nanoseconds, set_stamp
 
-    proc = start("controller_node", *ros_arguments({"law_plan_horizon": 4.0, "law_plan_peak_frequency": 70.0 / 22.54,
+    proc = start("controller_node", *ros_arguments({"plan_device_file": "gyropto.yaml", "law_plan_horizon": 4.0,
+                                                     "law_plan_peak_frequency": 70.0 / 22.54,
                                                      "watchdog_timeout": 0.5}), log_dir=tmp_path)
     assert seen(context, proc), (tmp_path / "controller_node.log").read_text()
     rig = Rig(context)

@@ -12,7 +12,7 @@ What it knows, all from the topic contract:
 
 - **State** (``StateObserver``): the encoder angles of the last ``SPAN`` samples fitted by a cubic in time
   per joint (angles unwrapped), giving the angles and rates at the newest sample; the float's radiation states
-  integrated from the estimated float rates (x' = A x + B·rate, the model's own realisation).
+  integrated from each interval's mean float rate (x' = A x + B·rate, the model's own realisation).
 - **Sea** (``WavePreview``): the elevation samples of ``wave/elevation`` [m] on their grid; the excitation over the
   horizon needs them from ``history`` before the choice to ``horizon + preview`` after it (the excitation impulse
   response's windows, ``ElevationExcitation``). ω0 is ``law_plan_peak_frequency``, or when 0 the peak of the
