@@ -200,6 +200,9 @@ class WavePreview:
 
 @dataclasses.dataclass
 class Choice:
+    """One choice: when [s], the c_c chosen [N m s], each candidate's in-band share and net energy [J] over the
+    horizon (in ``CANDIDATES`` order), and the ω0 [rad/s] of the band."""
+
     stamp: float
     coupling_cc: float
     shares: tuple[float, ...]
@@ -224,7 +227,6 @@ class Planner:
         self.ring_count = 0
         self.next_choice: float | None = None
         self.choice: Choice | None = None
-        self.plant: tuple[float, float] | None = None  # (Jp, c_g) of the last model built
         self._models: dict = {}
 
     def reset(self) -> None:
