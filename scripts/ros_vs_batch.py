@@ -52,7 +52,8 @@ def ros_metrics(bag: Path, model, omega0: float) -> dict:
     generator/power, the applied c_c (the coupling entry of joint_states, at the truth's stamps)."""
     from gyropto_ros.io import bags, contract
     from gyropto_ros.io.convert import stamp_seconds
-    from gyropto_ros.jobs.evaluate import spin_metrics, stored_energy
+    from gyropto_ros.jobs.evaluate import spin_metrics
+    from gyropto_ros.model.dynamics import stored_energy
 
     topics = {k: contract.absolute(v) for k, v in (("truth", contract.SIM_TRUTH),
                                                    ("power", contract.GENERATOR_POWER),

@@ -125,7 +125,7 @@ def test_the_planner_predicts_what_the_device_does_from_its_estimate():
         s = np.vstack([x_true[None, :], rec])
         p = plant.model.generator_power(s)
         energy = float(np.sum(0.5 * (p[1:] + p[:-1])) * PERIOD)
-        energy += float(evaluate.spin_energy(plant.model, s[-1:])[0] - evaluate.spin_energy(plant.model, s[:1])[0])
+        energy += float(plant.model.spin_energy(s[-1:])[0] - plant.model.spin_energy(s[:1])[0])
         truth.append(energy)
     assert choice.energies == pytest.approx(truth, rel=0.05)
     assert choice.energies[0] != pytest.approx(choice.energies[1], rel=0.05)  # the candidates differ

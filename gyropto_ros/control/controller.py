@@ -208,8 +208,7 @@ class Controller:
                            c.law_plan_slack, c.coupling_cc_rate_max, c.law_plan_peak_frequency)
             # the choice holds this call for ~0.1 s of wall time, while the measurements queue: the watchdog does
             # not count the controller's own work as their silence (on a wall clock it would go stale at once)
-            if self.watchdog.last is not None:
-                self.watchdog.last += time.perf_counter() - started
+            self.watchdog.credit(time.perf_counter() - started)
         choice = planner.choice
         self.law.state.terms["plan"] = float("nan") if choice is None else choice.coupling_cc
         if choice is None:

@@ -49,6 +49,27 @@ PEAK_SMOOTHING = 0.15  # [rad/s] width of the periodogram's moving average
 PEAK_RANGE = (1.0, 15.0)  # [rad/s] where the peak is looked for
 
 
+def net_energy(model, states: np.ndarray, period: float) -> float:
+    """Net energy [J] of a predicted run (``states`` at ``period`` [s] spacing, the first the start): the generator's
+    energy (trapezoid) plus the change of the spin energy (the flywheel's start energy is not harvest)."""
+    power = model.generator_power(states)
+    spin = model.spin_energy(states[[0, -1]])
+    return float(np.sum(0.5 * (power[1:] + power[:-1])) * period) + float(spin[1] - spin[0])
+
+
+def band_share(times: np.ndarray, ring: np.ndarray, omega0: float, start: int) -> float:
+    """Share of the samples from ``start`` on in the sync band: the trailing mean of the ring speeds ``ring``
+    [rad/s] at ``times`` [s] (the history before ``start`` included) within ±25 % of ``omega0``."""
+    return float(np.mean(sync_mask(times, ring, omega0)[start:]))
+
+
+def pick(candidates, slack: float) -> float:
+    """The c_c of ``candidates`` ((in-band share, net energy, c_c) each) of most energy among those whose share is
+    within ``slack`` of the best share (``math.inf``: energy alone)."""
+    top = max(share for share, _, _ in candidates)
+    return max((c for c in candidates if c[0] >= top - slack), key=lambda c: c[1])[2]
+
+
 class StateObserver:
     """The model's state from the measured joint angles (contract order φ1, φ3, ψ, θ, ϑ).
 
@@ -285,7 +306,7 @@ class Planner:
         stepper = Stepper(model, period / n_sub)
         excitation = self.filter.table(*self.preview.samples(start, end))
         x0 = self.observer.state()
-        shares, energies = [], []
+        scored = []
         for cc in candidates:
             t, x, records = stamp, x0, []
             value = command
@@ -301,17 +322,10 @@ class Planner:
                 records.append(rec)
                 t += m * period
             states = np.vstack([x0[None, :], *records])
-            power = model.generator_power(states)
-            energy = float(np.sum(0.5 * (power[1:] + power[:-1])) * period)
-            v0, v1 = model.joint_velocities(states[0]), model.joint_velocities(states[-1])
-            energy += 0.5 * (model.device.inertia_ring_free * (v1[2] ** 2 - v0[2] ** 2)
-                             + model.device.inertia_flywheel_polar * (v1[4] ** 2 - v0[4] ** 2))
             ring = np.concatenate([history_v, model.joint_velocities(states[1:])[:, 2]])
             times = np.concatenate([history_t, stamp + period * np.arange(1, len(states))])
-            shares.append(float(np.mean(sync_mask(times, ring, omega0)[len(history_v):])))
-            energies.append(energy)
-        top = max(shares)
-        best = max((i for i in range(len(candidates)) if shares[i] >= top - slack), key=lambda i: energies[i])
-        self.choice = Choice(stamp, float(candidates[best]), tuple(shares), tuple(energies), omega0)
+            scored.append((band_share(times, ring, omega0, len(history_v)), net_energy(model, states, period), cc))
+        self.choice = Choice(stamp, float(pick(scored, slack)), tuple(s[0] for s in scored),
+                             tuple(s[1] for s in scored), omega0)
         self.next_choice = stamp + every
         return self.choice

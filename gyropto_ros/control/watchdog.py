@@ -30,6 +30,11 @@ class Watchdog:
         self.state = FED
         return resumed
 
+    def credit(self, seconds: float) -> None:
+        """Count ``seconds`` [s] the caller itself was busy (the measurements queued meanwhile) as not silent."""
+        if self.last is not None:
+            self.last += seconds
+
     def check(self, now: float) -> bool:
         """True exactly once, when the measurements become stale at ``now`` [s]."""
         if self.state == FED and self.last is not None and now - self.last >= self.config.watchdog_timeout:

@@ -298,18 +298,6 @@ def _open_loop(model, excitation, x0, duration: float, values, period: float, st
     return t, states, ccs
 
 
-def spin_energy(model, states) -> np.ndarray:
-    """Kinetic energy stored in the ring's and the flywheel's spin, ½ J2r ψ̇² + ½ Jp ϑ̇² [J], per state."""
-    v = model.joint_velocities(np.atleast_2d(states))
-    return stored_energy(model.device, v[:, 2], v[:, 4])
-
-
-def stored_energy(device, ring_speed, flywheel_speed) -> np.ndarray:
-    """½ J2r ψ̇² + ½ Jp ϑ̇² [J] from the ring's and the flywheel's speeds [rad/s]."""
-    ring_speed, flywheel_speed = np.asarray(ring_speed), np.asarray(flywheel_speed)
-    return 0.5 * device.inertia_ring_free * ring_speed ** 2 + 0.5 * device.inertia_flywheel_polar * flywheel_speed ** 2
-
-
 def spin_metrics(t, ring_speed, power, stored, coupling_cc, omega0: float) -> dict:
     """The protocol's synchronisation and power metrics over t ≥ SKIP from the arrays of one run: times [s],
     the ring's speed ψ̇ [rad/s], the generator power [W], the stored spin energy [J] and the applied c_c
@@ -337,7 +325,7 @@ def metrics(result, spectrum, omega0: float) -> dict:
 
     t = result.t
     keep = t >= SKIP
-    out = spin_metrics(t, result.ring_speed, result.generator_power, spin_energy(result.model, result.states),
+    out = spin_metrics(t, result.ring_speed, result.generator_power, result.model.spin_energy(result.states),
                        result.coupling_cc, omega0)
     device = result.model.device
     motion = float_motion(result.positions[keep, 0], result.positions[keep, 1], spectrum.elevation(t[keep]),
@@ -359,7 +347,8 @@ def piecewise_bound(sea: Sea, case: Mismatch, duration: float, sync_first: bool 
     (hindsight), or on ``predict_plant`` ((key, factor) pairs as ``Mismatch.plant``: a search that predicts with
     a wrong model, from the true state) while the schedule advances on the case's. Returns the schedule's run
     (``run_policy`` of policy "schedule" or "sync schedule") and the search's cost."""
-    from gyropto_ros.metrics import SYNC_WINDOW, sync_mask
+    from gyropto_ros.control.predict import band_share, net_energy
+    from gyropto_ros.metrics import SYNC_WINDOW
     from gyropto_ros.model.integrator import Stepper
 
     t0 = time.perf_counter()
@@ -386,14 +375,11 @@ def piecewise_bound(sea: Sea, case: Mismatch, duration: float, sync_first: bool 
         candidates = []
         for cc in values:
             rec, _, _ = predictor.run(start, x, horizon, cc, excitation, record_every=n_sub)
-            states = np.vstack([x[None, :], rec])
-            power = guess.generator_power(states)
-            energy = float(np.sum(0.5 * (power[1:] + power[:-1])) * period)
-            energy += float(spin_energy(guess, states[-1:])[0] - spin_energy(guess, states[:1])[0])
+            energy = net_energy(guess, np.vstack([x[None, :], rec]), period)
             share = 1.0
             if sync_first:  # the band test on the trailing mean of ψ̇, the schedule's history before the candidate's
                 ring = np.concatenate([history, guess.joint_velocities(rec)[:, 2]])
-                share = float(np.mean(sync_mask(period * np.arange(len(ring)), ring, omega0)[len(history):]))
+                share = band_share(period * np.arange(len(ring)), ring, omega0, len(history))
             candidates.append((share, energy, cc))
         best = pick(candidates, sync_first)
         schedule.append(best)
@@ -409,10 +395,9 @@ def piecewise_bound(sea: Sea, case: Mismatch, duration: float, sync_first: bool 
 def pick(candidates: list[tuple[float, float, float]], sync_first: bool) -> float:
     """The c_c of ``candidates`` ((in-band share, net energy, c_c) each): the most energy, or with
     ``sync_first`` the most energy among those whose share is within ``SYNC_FIRST_SLACK`` of the best share."""
-    if sync_first:
-        top = max(share for share, _, _ in candidates)
-        candidates = [c for c in candidates if c[0] >= top - SYNC_FIRST_SLACK]
-    return max(candidates, key=lambda c: c[1])[2]
+    from gyropto_ros.control.predict import pick as pick_within
+
+    return pick_within(candidates, SYNC_FIRST_SLACK if sync_first else math.inf)
 
 
 # ---- the protocol ------------------------------------------------------------------------------------------

@@ -42,6 +42,12 @@ P_INERTIA_PITCH, P_INERTIA_YAW, P_J3, P_JP, P_J2, P_N, P_CG, P_K1, P_K3, P_DOF, 
 N_PARAMS = 11
 
 
+def stored_energy(device: DeviceParameters, ring_speed, flywheel_speed) -> np.ndarray:
+    """½ J2r ψ̇² + ½ Jp ϑ̇² [J] from the ring's and the flywheel's speeds [rad/s]."""
+    ring_speed, flywheel_speed = np.asarray(ring_speed), np.asarray(flywheel_speed)
+    return 0.5 * device.inertia_ring_free * ring_speed ** 2 + 0.5 * device.inertia_flywheel_polar * flywheel_speed ** 2
+
+
 @dataclass(frozen=True)
 class Radiation:
     """A radiation state-space realisation flattened to 1-D arrays: x' = A x + B·rate, moment −(C·x + D·rate)."""
@@ -268,6 +274,12 @@ class GyroptoModel:
         _, qd, _, _ = self._split(x)
         slip = qd[..., 3] - self.device.gear_ratio * qd[..., 2]
         return np.asarray(coupling_cc) * slip ** 2
+
+    def spin_energy(self, x) -> np.ndarray:
+        """Kinetic energy stored in the ring's and the flywheel's spin, ½ J2r ψ̇² + ½ Jp ϑ̇² [J], per state (one
+        state or an (n, n_states) array; always an array)."""
+        v = self.joint_velocities(np.atleast_2d(x))
+        return stored_energy(self.device, v[:, 2], v[:, 4])
 
     def energy(self, x):
         """Stored mechanical energy [J]: ½ q̇ᵀ M(q) q̇ (added masses included) + ½ K1 φ1² + ½ K3 φ3².
