@@ -5,7 +5,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from gyropto_ros.config import ConfigError
@@ -39,6 +39,8 @@ floats = st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.floats(-1e
 @settings(max_examples=60, deadline=None)
 @given(st.lists(st.tuples(st.floats(-0.05, 2.0), st.lists(floats, min_size=5, max_size=5), floats,
                           st.booleans()), min_size=1, max_size=60))
+@example([(0.0, [0.0] * 5, 0.0, False), (0.0, [0.0] * 5, 0.0, False), (1.1311754976233662e-228, [0.0] * 5, 0.0, False),
+          (1.1311754976233662e-228, [0.0] * 5, 0.0, False)])  # stamp gaps whose product underflows to 0
 def test_any_input_sequence_gives_a_finite_bounded_rate_limited_command(seq):
     """Whatever arrives (NaN/Inf, huge angles, stamps going back or leaping, bad cc_applied, watchdog
     ticks between), the command stays finite, in [min, max], and moves by at most rate_max times the time

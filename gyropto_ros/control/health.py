@@ -48,16 +48,17 @@ class EncoderCheck:
             return True
         (t0, a0), (t1, a1) = self.good
         dt0, dt1 = t1 - t0, stamp - t1
-        if dt0 <= 0.0 or dt1 <= 0.0:
+        span = dt1 * (dt0 + dt1)
+        if dt0 <= 0.0 or dt1 <= 0.0 or not span > 0.0:  # (gaps of 1e-228 s underflow the span to 0)
             self.reset()
             self.good.append((stamp, angle))
             return True
         speed0 = wrap_angle(a1 - a0) / dt0
         error = wrap_angle(angle - a1) - speed0 * dt1  # [rad] departure from the last speed, over dt1
-        self.acceleration = 2.0 * error / (dt1 * (dt0 + dt1))
+        self.acceleration = 2.0 * error / span
         # the last speed comes from two quantised angles dt0 apart: extrapolated over dt1 it errs by up to
         # (1 + dt1/dt0) times their error, which the floor bounds
-        bound = max(self.max_acceleration * 0.5 * dt1 * (dt0 + dt1), self.outlier_floor * (1.0 + dt1 / dt0))
+        bound = max(self.max_acceleration * 0.5 * span, self.outlier_floor * (1.0 + dt1 / dt0))
         if abs(error) > bound:
             return False
         self.good[:] = [(t1, a1), (stamp, angle)]
