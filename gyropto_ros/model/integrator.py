@@ -148,10 +148,11 @@ def _rhs_kernel(x, m1, m3, cc, p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy, out):
         out[base + npit + i] = acc
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)  # the GIL released: a predictive choice runs it on a worker thread beside the node
 def _rk4_kernel(x, h, n, m1, m3, cc, p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy, record_every, record):
     """``n`` RK4 steps of size ``h`` from ``x`` (modified in place). m1, m3: moments on the stage grid
-    (2n+1 samples). Every ``record_every`` steps the state is written to the next row of ``record``."""
+    (2n+1 samples); cc: the coupling per step (n values), or one value held. Every ``record_every`` steps the state
+    is written to the next row of ``record``."""
     nx = x.shape[0]
     k1 = np.empty(nx)
     k2 = np.empty(nx)
@@ -159,18 +160,20 @@ def _rk4_kernel(x, h, n, m1, m3, cc, p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy, record_e
     k4 = np.empty(nx)
     tmp = np.empty(nx)
     row = 0
+    held = cc.shape[0] == 1
     for step in range(n):
         i0 = 2 * step
-        _rhs_kernel(x, m1[i0], m3[i0], cc, p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy, k1)
+        c = cc[0] if held else cc[step]
+        _rhs_kernel(x, m1[i0], m3[i0], c, p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy, k1)
         for i in range(nx):
             tmp[i] = x[i] + 0.5 * h * k1[i]
-        _rhs_kernel(tmp, m1[i0 + 1], m3[i0 + 1], cc, p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy, k2)
+        _rhs_kernel(tmp, m1[i0 + 1], m3[i0 + 1], c, p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy, k2)
         for i in range(nx):
             tmp[i] = x[i] + 0.5 * h * k2[i]
-        _rhs_kernel(tmp, m1[i0 + 1], m3[i0 + 1], cc, p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy, k3)
+        _rhs_kernel(tmp, m1[i0 + 1], m3[i0 + 1], c, p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy, k3)
         for i in range(nx):
             tmp[i] = x[i] + h * k3[i]
-        _rhs_kernel(tmp, m1[i0 + 2], m3[i0 + 2], cc, p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy, k4)
+        _rhs_kernel(tmp, m1[i0 + 2], m3[i0 + 2], c, p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy, k4)
         for i in range(nx):
             x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
         if record_every > 0 and (step + 1) % record_every == 0:
@@ -228,7 +231,8 @@ class Stepper:
 
     def run(self, t, x, duration, coupling_cc, excitation=None, record_every=0):
         """Like ``advance``; also returns the states after every ``record_every`` steps:
-        ``(records (m, n_states), x_end, h)``."""
+        ``(records (m, n_states), x_end, h)``. ``coupling_cc`` [N m s]: one value held, or one per step (an array
+        of as many values as the advance has steps, ``steps(duration)``)."""
         x = np.array(x, dtype=float)
         if x.shape != (self.model.n_states,):
             raise ValueError(f"state has shape {x.shape}, the model has {self.model.n_states} states")
@@ -236,7 +240,9 @@ class Stepper:
         m1, m3 = self._moments(excitation, tg)
         nrec = n // record_every if record_every > 0 else 0
         record = np.empty((nrec, x.size))
-        cc = float(coupling_cc)
+        cc = np.ascontiguousarray(coupling_cc, dtype=float).reshape(-1)
+        if cc.size not in (1, n):
+            raise ValueError(f"{cc.size} coupling values for an advance of {n} steps")
         if self.compiled:
             _rk4_kernel(x, h, n, m1, m3, cc, self.model.params, *self._rad, int(record_every), record)
         else:
@@ -245,12 +251,21 @@ class Stepper:
             for i in range(n):
                 j = 2 * i
                 ti = tg[j]
-                k1 = rhs(ti, x, cc, m1[j], m3[j])
-                k2 = rhs(ti + h / 2, x + h / 2 * k1, cc, m1[j + 1], m3[j + 1])
-                k3 = rhs(ti + h / 2, x + h / 2 * k2, cc, m1[j + 1], m3[j + 1])
-                k4 = rhs(ti + h, x + h * k3, cc, m1[j + 2], m3[j + 2])
+                c = cc[0] if cc.size == 1 else cc[i]
+                k1 = rhs(ti, x, c, m1[j], m3[j])
+                k2 = rhs(ti + h / 2, x + h / 2 * k1, c, m1[j + 1], m3[j + 1])
+                k3 = rhs(ti + h / 2, x + h / 2 * k2, c, m1[j + 1], m3[j + 1])
+                k4 = rhs(ti + h, x + h * k3, c, m1[j + 2], m3[j + 2])
                 x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
                 if record_every > 0 and (i + 1) % record_every == 0:
                     record[row] = x
                     row += 1
         return record, x, h
+
+    def steps(self, duration: float) -> int:
+        """The number of steps of an advance of ``duration`` [s]."""
+        return self._grid(0.0, duration)[0]
+
+    def stage_times(self, t: float, duration: float) -> np.ndarray:
+        """The times [s] at which an advance of ``duration`` from ``t`` asks for the excitation's moments."""
+        return self._grid(t, duration)[2]
