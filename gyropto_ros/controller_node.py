@@ -3,7 +3,8 @@
 Reads top to bottom: parameters → build the pure ``Controller`` → subscriptions → callbacks that call it →
 publishers. It knows only the topic contract (``gyropto_ros.io.contract``), never the simulator's code (its sea or
 its state), so it faces the physical rig unchanged. The predictive mode has a model of the device of its own
-(``plan_device_file``, built at configure) and takes the wave preview from ``wave/elevation`` when it comes.
+(``plan_device_file``, built at configure) and takes the wave preview from ``wave/elevation`` when it comes; its
+choices (~0.1 s of compute each) run on a thread of their own, so the measurement path keeps its pace.
 Topics, the estimate's layout and the parameters: docs/interfaces.md; the law: docs/control.md.
 
 - ``joint_states`` callback: one measurement → ``Controller.on_measurement`` → exactly one command on
@@ -23,6 +24,7 @@ from __future__ import annotations
 
 import gc
 import math
+from concurrent.futures import ThreadPoolExecutor
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
@@ -77,6 +79,7 @@ class ControllerNode(LifecycleNode):
         self.sim_time = bool(self.get_parameter("use_sim_time").value)
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)  # for the diagnostics period only
         self.controller: Controller | None = None
+        self.plan_executor: ThreadPoolExecutor | None = None
         self.active = False
         self.last_mode = None  # the controller mode last logged (a change is logged once each way)
         self.pub_command = self.pub_estimate = None
@@ -96,7 +99,13 @@ class ControllerNode(LifecycleNode):
     # -- lifecycle -----------------------------------------------------------------------------------
     def on_configure(self, state) -> TransitionCallbackReturn:
         plan_model = self.plan_model
-        self.controller = Controller(self.config, plan_model=plan_model)
+        if plan_model is not None and self.plan_executor is None:
+            # the predictive choices are evaluated on a thread of their own: the measurement path never waits for
+            # one on the wall clock; under sim time it does when one is late, so that the commands do not depend
+            # on the machine's speed (the run is then the batch twin's)
+            self.plan_executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="predictive_choice")
+        self.controller = Controller(self.config, plan_model=plan_model, plan_executor=self.plan_executor,
+                                     plan_wait=self.sim_time)
         if self.params["command_output"] == "float64":
             self.command_type = Float64
         else:
@@ -146,7 +155,13 @@ class ControllerNode(LifecycleNode):
         self._destroy_entities()
         return TransitionCallbackReturn.SUCCESS
 
+    def _stop_choices(self) -> None:
+        if self.plan_executor is not None:  # a choice under way finishes (≤ 0.2 s), unused
+            self.plan_executor.shutdown(wait=False, cancel_futures=True)
+            self.plan_executor = None
+
     def _destroy_entities(self):
+        self._stop_choices()
         for sub in self.subs:
             self.destroy_subscription(sub)
         self.subs = []
@@ -159,6 +174,7 @@ class ControllerNode(LifecycleNode):
         self.pub_command = self.pub_estimate = None
 
     def destroy_node(self) -> None:
+        self._stop_choices()
         super().destroy_node()
         destroy_lifecycle_state_machine(self)
 

@@ -189,6 +189,10 @@ CONTROLLER = (
           "horizon in the sync band is within this of the best candidate's", ge=0, le=1, dynamic=True),
     Param("law_plan_peak_frequency", "ω0 of the sync band the predictive mode holds (the programmed sea's peak); "
           "0: the peak of the wave preview's periodogram", "rad/s", ge=0, dynamic=True),
+    Param("law_plan_delay", "a predictive choice made from the measurement at t takes effect at the first one at "
+          "or after t + this (the prediction holds the target in effect until then): the time its evaluation is "
+          "given beside the measurements; in a node on the wall clock a choice not ready by then takes effect "
+          "when it is, counted late in the diagnostics", "s", ge=0, le=2, dynamic=True),
     Param("law_utilisation_gain", "rate of the lock-utilisation factor: d ln(factor)/dt = gain · (reference − "
           "utilisation peak); 0: off (with law_utilisation_proportional 0 the lock phase is not kept)", "1/s", ge=0,
           dynamic=True),

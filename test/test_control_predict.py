@@ -151,12 +151,13 @@ def test_the_planner_makes_no_choice_without_a_preview_that_covers_the_horizon()
     assert planner.choose(now, 0.01, plan, 4.0, 8.0, 0.05, 0.05, 0.0) is None
 
 
-def controller_commands(plan_model, wave: bool, duration: float = 30.0):
+def controller_commands(plan_model, wave: bool, duration: float = 30.0, delay: float = 0.0, executor=None,
+                        wait: bool = True):
     """The Controller's commands over the run's angles (the run's own c_c applied throughout)."""
     plant, spectrum, t, states = run()
-    config = load_controller_config().replace(law_plan_every=4.0, law_plan_horizon=8.0,
+    config = load_controller_config().replace(law_plan_every=4.0, law_plan_horizon=8.0, law_plan_delay=delay,
                                               law_plan_peak_frequency=float(spectrum.peak_frequency))
-    core = Controller(config, plan_model=plan_model)
+    core = Controller(config, plan_model=plan_model, plan_executor=executor, plan_wait=wait)
     out, sent = [], 0
     for k in range(int(duration / PERIOD)):
         if wave:
@@ -197,13 +198,13 @@ def test_the_time_a_choice_takes_is_not_counted_as_the_measurements_silence(monk
     import time
 
     plant = run()[0]
-    slow = Planner.choose
+    slow = Planner.evaluate
 
-    def choose(self, *args, **kwargs):
+    def evaluate_slowly(self, request):
         time.sleep(0.3)
-        return slow(self, *args, **kwargs)
+        return slow(self, request)
 
-    monkeypatch.setattr(Planner, "choose", choose)
+    monkeypatch.setattr(Planner, "evaluate", evaluate_slowly)
     core, _ = controller_commands(plant.model, wave=True, duration=21.0)
     _, spectrum, t, states = run()
     for i in range(int(33.0 / 0.02), int(40.0 / 0.02)):  # the preview on (the helper gave it to 33 s)
@@ -217,3 +218,103 @@ def test_the_time_a_choice_takes_is_not_counted_as_the_measurements_silence(monk
     timeout = core.config.watchdog_timeout
     assert core.on_timer(stamp + 0.3 + 0.5 * timeout) is None
     assert core.on_timer(last + timeout) is not None and core.stale
+
+
+def test_a_choice_takes_effect_its_delay_after_the_measurement_it_is_made_from():
+    plant = run()[0]
+    _, law = controller_commands(None, wave=True)
+    _, at_once = controller_commands(plant.model, wave=True)
+    core, delayed = controller_commands(plant.model, wave=True, delay=0.5)
+    # the first choice changes the law's command at the measurement it is made from, or 0.5 s (100 periods) later
+    first, first_delayed = (int(np.flatnonzero(c != law)[0]) for c in (at_once, delayed))
+    assert first_delayed == first + 100
+    assert core.planner.choice is not None and core.planner.late == 0
+
+
+def test_the_prediction_holds_the_target_in_effect_until_the_choice_takes_effect():
+    plant, spectrum, planner, now, _ = planner_with_truth()
+    plan = (plant.device.inertia_flywheel_polar, plant.device.generator_cg)
+    omega0 = float(spectrum.peak_frequency)
+
+    def energies(delay):
+        request = planner.request(now, 0.01, 0.01, plan, 4.0, 8.0, 0.05, 0.05, delay, omega0, (0.01, 0.052))
+        return planner.evaluate(request).energies
+
+    at_once, delayed = energies(0.0), energies(0.5)
+    assert delayed[0] == pytest.approx(at_once[0], rel=1e-9)  # the candidate that is the target held: no change
+    assert delayed[1] != pytest.approx(at_once[1], rel=1e-4)  # the other one starts its slew 0.5 s later
+
+
+def test_on_a_worker_thread_the_commands_are_those_of_the_choices_made_at_once():
+    from concurrent.futures import ThreadPoolExecutor
+
+    plant = run()[0]
+    _, at_once = controller_commands(plant.model, wave=True, delay=0.5)
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        core, threaded = controller_commands(plant.model, wave=True, delay=0.5, executor=pool, wait=True)
+    assert np.array_equal(threaded, at_once) and core.planner.choice is not None
+
+
+class Held:
+    """An executor whose futures are done only when the test says so."""
+
+    def __init__(self):
+        from concurrent.futures import Future
+
+        self.jobs, self.future = [], Future
+
+    def submit(self, fn, arg):
+        future = self.future()
+        self.jobs.append((fn, arg, future))
+        return future
+
+    def finish(self, error: Exception | None = None):
+        fn, arg, future = self.jobs.pop(0)
+        if error is None:
+            future.set_result(fn(arg))
+        else:
+            future.set_exception(error)
+
+
+def test_without_waiting_a_late_choice_is_counted_and_takes_effect_when_done_and_a_failed_one_leaves_the_law():
+    plant, spectrum, t, states = run()
+    config = load_controller_config().replace(law_plan_every=4.0, law_plan_horizon=8.0, law_plan_delay=0.5,
+                                              law_plan_peak_frequency=float(spectrum.peak_frequency))
+    executor = Held()
+    core = Controller(config, plan_model=plant.model, plan_executor=executor, plan_wait=False)
+    law = Controller(config)
+    sent = 0
+
+    def step(k):
+        nonlocal sent
+        while sent * 0.02 <= t[k] + 12.0:
+            core.on_wave_sample(sent * 0.02, float(spectrum.elevation(sent * 0.02)))
+            sent += 1
+        z = measured(plant.model, states[k])
+        return core.on_measurement(t[k], z, 0.01), law.on_measurement(t[k], z, 0.01)
+
+    k = 0
+    while not executor.jobs:
+        mine, reference = step(k)
+        k += 1
+    made = t[k - 1]
+    while t[k] < made + 1.0:  # past its moment, not done: late, counted once; the law's command stands
+        mine, reference = step(k)
+        assert mine.coupling_cc == reference.coupling_cc and math.isnan(mine.diagnostics["law_plan"])
+        k += 1
+    assert core.planner.late == 1 and mine.diagnostics["law_plan_late"] == 1
+    executor.finish()
+    mine, _ = step(k)
+    assert mine.diagnostics["law_plan"] == core.planner.choice.coupling_cc and core.planner.choice.stamp == made
+    k += 1
+    while not executor.jobs:  # the next choice fails: the law's target again, said in the diagnostics
+        mine, _ = step(k)
+        k += 1
+    executor.finish(RuntimeError("no convergence"))
+    while t[k] < core.planner.next_choice - 4.0 + 0.5:
+        step(k)
+        k += 1
+    mine, _ = step(k)
+    assert core.planner.choice is None and math.isnan(mine.diagnostics["law_plan"])
+    assert mine.diagnostics["law_plan_failures"] == 1
+    assert mine.diagnostics["law_plan_last_failure"] == "RuntimeError: no convergence"

@@ -34,13 +34,15 @@ def test_with_a_wave_preview_the_predictive_mode_chooses_from_the_candidates(con
                                       contract.publisher_qos(contract.WAVE_ELEVATION))
     try:
         assert rig.wait_connected() and rig.spin(10.0, lambda: waves.get_subscription_count() > 0)
-        for i in range(int(12.0 / 0.02) + 1):  # 12 s of a harmonic sea: the first 2 s choices' horizon and more
+        for i in range(int(12.0 / 0.02) + 1):  # 12 s of a harmonic sea
             msg = PointStamped()
             set_stamp(msg.header.stamp, nanoseconds(0.02 * i))
             msg.point.z = 0.2 * math.sin(70.0 / 22.54 * 0.02 * i)
             waves.publish(msg)
         rig.spin(1.0)
-        rig.lockstep(int(3.0 / 0.005))
+        # 5.5 s of stamps (the preview lets choices be made up to 5.9 s): on the wall clock the node does not wait for
+        # a choice, which takes effect at the first measurement 0.5 s (law_plan_delay) after its own once it is done
+        rig.lockstep(int(5.5 / 0.005))
 
         def chose():
             values = [d[2].get("law_plan") for d in rig.diagnostics]

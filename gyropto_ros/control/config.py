@@ -55,6 +55,7 @@ class ControllerConfig:
     law_plan_horizon: float  # [s] how far ahead the model runs
     law_plan_slack: float  # in-band share a candidate may lose against the best one
     law_plan_peak_frequency: float  # [rad/s] ω0 of the band; 0: from the wave preview
+    law_plan_delay: float  # [s] from the measurement a choice is made from to the one it takes effect at
     law_utilisation_gain: float  # [1/s] d ln(factor)/dt = gain · (reference − utilisation peak); 0: off
     law_utilisation_proportional: float  # the factor also × exp(this · (reference − utilisation)); 0: off
     law_utilisation_reference: float  # share of the ring's drive capacity the factor aims at (lock breaks at 1)

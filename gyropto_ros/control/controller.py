@@ -85,14 +85,20 @@ class Counters:
 class Controller:
     """The controller's pure core; see the module docstring."""
 
-    def __init__(self, config: ControllerConfig, plan_model=None):
+    def __init__(self, config: ControllerConfig, plan_model=None, plan_executor=None, plan_wait: bool = True):
+        """``plan_model``: the controller's model of the device, for the predictive mode (None: the law alone);
+        ``plan_executor``: where its choices are evaluated (``predict.Planner``; None: at once, in the measurement
+        call); ``plan_wait``: a choice whose evaluation is not done when it is to take effect is waited for (the
+        commands then do not depend on the evaluation's speed: batch runs and sim-time nodes), else it takes
+        effect when done, counted late (a rig: the measurement path never waits)."""
         self.config = config
         # the predictive mode's planner (control/predict.py), given the controller's model of the device
         self.planner = None
+        self.plan_wait = bool(plan_wait)
         if plan_model is not None:
             from gyropto_ros.control.predict import Planner
 
-            self.planner = Planner(plan_model)
+            self.planner = Planner(plan_model, executor=plan_executor)
         self.estimator = SlipEstimator(config)
         self.law = CouplingLaw(config)
         self.watchdog = Watchdog(config)
@@ -196,25 +202,37 @@ class Controller:
         ``predict``); the law's target otherwise."""
         c, planner = self.config, self.planner
         planner.observe(stamp, positions)
-        if c.law_plan_every == 0.0 or not trusted or self.law.state.terms.get("trusted") is not True:
-            planner.choice = None
-        elif not planner.due(stamp):
-            pass  # the choice holds until the next one is due
-        elif not planner.can_choose(stamp, c.law_plan_horizon):
-            planner.choice = None  # no preview (or no state yet): the law's own target
+        terms = self.law.state.terms
+        if c.law_plan_every == 0.0 or not trusted or terms.get("trusted") is not True:
+            planner.drop()
         else:
             started = time.perf_counter()
-            planner.choose(stamp, self.command, self.law.plant(), c.law_plan_every, c.law_plan_horizon,
-                           c.law_plan_slack, c.coupling_cc_rate_max, c.law_plan_peak_frequency)
-            # the choice holds this call for ~0.1 s of wall time, while the measurements queue: the watchdog does
-            # not count the controller's own work as their silence (on a wall clock it would go stale at once)
+            if planner.due(stamp) and planner.pending is None:
+                held = target if planner.choice is None else self._clamp(planner.choice.coupling_cc)
+                request = planner.request(stamp, self.command, held, self.law.plant(), c.law_plan_every,
+                                          c.law_plan_horizon, c.law_plan_slack, c.coupling_cc_rate_max,
+                                          c.law_plan_delay, c.law_plan_peak_frequency)
+                if request is None:
+                    planner.drop()  # no preview (or no state yet): the law's own target
+                else:
+                    planner.submit(request)
+            planner.poll(stamp, self.plan_wait)
+            # a choice evaluated (or waited for) in this call holds it, ~0.1 s of wall time, while the measurements
+            # queue: the watchdog does not count the controller's own work as their silence (on a wall clock it
+            # would go stale at once)
             self.watchdog.credit(time.perf_counter() - started)
         choice = planner.choice
-        self.law.state.terms["plan"] = float("nan") if choice is None else choice.coupling_cc
+        terms["plan"] = float("nan") if choice is None else choice.coupling_cc
+        terms["plan_late"] = planner.late
+        terms["plan_failures"] = planner.failures
+        terms["plan_last_failure"] = planner.last_failure
         if choice is None:
             return target
-        self.law.state.terms["plan_omega0"] = choice.omega0
-        return min(max(choice.coupling_cc, c.coupling_cc_min), c.coupling_cc_max)
+        terms["plan_omega0"] = choice.omega0
+        return self._clamp(choice.coupling_cc)
+
+    def _clamp(self, cc: float) -> float:
+        return min(max(cc, self.config.coupling_cc_min), self.config.coupling_cc_max)
 
     def on_timer(self, now: float) -> ControllerOutput | None:
         """Watchdog tick at ``now`` [s] (arrival clock). Returns the safe-c_c output when the measurements

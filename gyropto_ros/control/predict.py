@@ -204,25 +204,31 @@ class WavePreview:
         return (self.first + np.arange(i0, i1 + 1)) * dt, np.asarray(self.eta[i0:i1 + 1])
 
     def peak_frequency(self) -> float:
-        """The peak [rad/s] of the periodogram of the samples held, smoothed over ``PEAK_SMOOTHING``; NaN with
-        fewer than 60 s of them."""
-        dt = self.sample_period
-        n = len(self.eta)
-        if n * dt < 60.0:
-            return float("nan")
-        x = np.asarray(self.eta) - np.mean(self.eta)
-        power = np.abs(np.fft.rfft(x * np.hanning(n))) ** 2
-        omega = 2.0 * math.pi * np.fft.rfftfreq(n, dt)
-        width = max(1, int(round(PEAK_SMOOTHING / (omega[1] - omega[0]))))
-        smooth = np.convolve(power, np.ones(width) / width, mode="same")
-        inside = (omega >= PEAK_RANGE[0]) & (omega <= PEAK_RANGE[1])
-        return float(omega[inside][np.argmax(smooth[inside])])
+        """The peak [rad/s] of the periodogram of the samples held (``peak_frequency``)."""
+        return peak_frequency(self.eta, self.sample_period)
+
+
+def peak_frequency(eta, sample_period: float) -> float:
+    """The peak [rad/s] of the periodogram of the elevation samples ``eta`` [m] (``sample_period`` [s] apart),
+    smoothed over ``PEAK_SMOOTHING``; NaN with fewer than 60 s of them."""
+    dt = sample_period
+    n = len(eta)
+    if n * dt < 60.0:
+        return float("nan")
+    x = np.asarray(eta) - np.mean(eta)
+    power = np.abs(np.fft.rfft(x * np.hanning(n))) ** 2
+    omega = 2.0 * math.pi * np.fft.rfftfreq(n, dt)
+    width = max(1, int(round(PEAK_SMOOTHING / (omega[1] - omega[0]))))
+    smooth = np.convolve(power, np.ones(width) / width, mode="same")
+    inside = (omega >= PEAK_RANGE[0]) & (omega <= PEAK_RANGE[1])
+    return float(omega[inside][np.argmax(smooth[inside])])
 
 
 @dataclasses.dataclass
 class Choice:
-    """One choice: when [s], the c_c chosen [N m s], each candidate's in-band share and net energy [J] over the
-    horizon (in ``CANDIDATES`` order), and the ω0 [rad/s] of the band."""
+    """One choice: when [s] (the stamp of the measurement it was made from), the c_c chosen [N m s], each
+    candidate's in-band share and net energy [J] over the horizon (in ``CANDIDATES`` order), and the ω0 [rad/s] of
+    the band."""
 
     stamp: float
     coupling_cc: float
@@ -231,15 +237,65 @@ class Choice:
     omega0: float
 
 
+@dataclasses.dataclass
+class Request:
+    """What one choice needs, copied at the measurement it is made from: ``Planner.evaluate`` reads nothing else,
+    so it may run on a worker thread while the measurements go on."""
+
+    stamp: float  # [s] of the measurement
+    state: np.ndarray  # the model's state there (``StateObserver.state``)
+    command: float  # [N m s] the c_c commanded there
+    held: float  # [N m s] the target in effect until the choice takes effect (the last choice, or the law's)
+    delay: float  # [s] from ``stamp`` to the measurement at which the choice takes effect
+    plant: tuple[float, float]  # (Jp [kg m²], c_g [N m s])
+    horizon: float  # [s]
+    slack: float
+    rate_max: float  # [N m s / s] the coupling driver's slew limit
+    omega0: float  # [rad/s]; NaN: the periodogram peak of ``record``
+    record: list[float] | None  # the preview's samples [m] (for that periodogram), else None
+    history: tuple[np.ndarray, np.ndarray]  # the ring speeds [rad/s] at their stamps [s] in the sync window
+    elevation: tuple[np.ndarray, np.ndarray]  # the preview's (stamps [s], η [m]) the horizon needs
+    candidates: tuple[float, ...]
+
+
+class _Evaluated:
+    """A choice evaluated at once, with the interface of a ``concurrent.futures.Future`` that is done."""
+
+    def __init__(self, evaluate, request):
+        self.value, self.error = None, None
+        try:
+            self.value = evaluate(request)
+        except Exception as exc:  # noqa: BLE001 - handed on as a Future's would be, by result()
+            self.error = exc
+
+    def done(self) -> bool:
+        return True
+
+    def result(self):
+        if self.error is not None:
+            raise self.error
+        return self.value
+
+    def cancel(self) -> bool:
+        return False
+
+
 class Planner:
     """The predictive mode's choice (module docstring). ``model``: the controller's ``GyroptoModel`` of the
-    device (4-DOF); ``step``: the prediction's integration step [s]."""
+    device (4-DOF); ``step``: the prediction's integration step [s]; ``executor``: where the choices are
+    evaluated, an object with ``submit(fn, arg)`` returning a ``concurrent.futures.Future`` (a one-thread
+    ``ThreadPoolExecutor`` in the node), or None: at once, in the call that asks for them.
 
-    def __init__(self, model, step: float = 0.001):
+    A choice made from the measurement at ``stamp`` takes effect at the first measurement at or after ``stamp +
+    delay`` (``poll``), whichever thread evaluated it, so that where the evaluation keeps up the commands do not
+    depend on how fast it runs; the prediction holds the target in effect until then."""
+
+    def __init__(self, model, step: float = 0.001, executor=None):
         if model.dof != 4:
             raise ValueError("the predictive mode needs the 4-DOF model")
         self.model = model
         self.step = float(step)
+        self.executor = executor
         self.observer = StateObserver(model)
         self.preview = WavePreview()
         self.filter = ElevationExcitation(model.hydro, self.preview.sample_period)
@@ -248,13 +304,25 @@ class Planner:
         self.ring_count = 0
         self.next_choice: float | None = None
         self.choice: Choice | None = None
+        self.pending: tuple[Request, object] | None = None  # (request, future) of the choice being evaluated
+        self.overdue = False  # the pending choice's moment has passed and its evaluation is not done
+        self.late = 0  # choices that took effect after their moment (their evaluation was not done in time)
+        self.failures = 0  # evaluations that raised (the law's target stood)
+        self.last_failure = ""
         self._models: dict = {}
 
     def reset(self) -> None:
         """After a time jump or a fault: the state estimate and the choice are forgotten (the preview is kept)."""
         self.observer.reset()
         self.ring_stamps[:], self.ring_count = -np.inf, 0
-        self.next_choice, self.choice = None, None
+        self.next_choice = None
+        self.drop()
+
+    def drop(self) -> None:
+        """No choice in effect, and none pending (an evaluation under way is left to finish, unused)."""
+        if self.pending is not None:
+            self.pending[1].cancel()
+        self.choice, self.pending, self.overdue = None, None, False
 
     def observe(self, stamp: float, positions) -> None:
         self.observer.observe(stamp, positions)
@@ -285,47 +353,123 @@ class Planner:
             self._models[key] = GyroptoModel(device, self.model.hydro, dof=4)
         return self._models[key]
 
-    def choose(self, stamp: float, command: float, plant: tuple[float, float], every: float, horizon: float,
-               slack: float, rate_max: float, peak_frequency: float = 0.0, candidates=CANDIDATES) -> Choice | None:
-        """A new choice at ``stamp`` [s] from the present command [N m s] and ``plant`` (Jp, c_g); None (and the
-        previous choice dropped) when the state estimate, the preview or ω0 is not there yet."""
-        start, end = self.needs(stamp, horizon)
-        omega0 = float("nan")
-        if self.can_choose(stamp, horizon):
-            omega0 = peak_frequency if peak_frequency > 0.0 else self.preview.peak_frequency()
-        if not omega0 > 0.0:
-            self.choice = None
+    def request(self, stamp: float, command: float, held: float, plant: tuple[float, float], every: float,
+                horizon: float, slack: float, rate_max: float, delay: float = 0.0, peak_frequency: float = 0.0,
+                candidates=CANDIDATES) -> Request | None:
+        """What a choice at ``stamp`` [s] needs (``Request``), the next one due ``every`` s later; None when the
+        state estimate or the preview is not there (``can_choose``). Cheap: the fit and copies of the buffers."""
+        if not self.can_choose(stamp, horizon):
             return None
-        model = self.model_for(plant)
-        # the prediction's output period: the measurements' mean period over the ring-speed history
         order = np.argsort(self.ring_stamps)  # oldest first; the unfilled slots (-inf) ahead of them
         recent = order[self.ring_stamps[order] > stamp - SYNC_WINDOW]
-        history_t, history_v = self.ring_stamps[recent], self.ring_rates[recent]
+        self.next_choice = stamp + every
+        return Request(float(stamp), self.observer.state(), float(command), float(held), float(delay),
+                       (float(plant[0]), float(plant[1])), float(horizon), float(slack), float(rate_max),
+                       peak_frequency if peak_frequency > 0.0 else float("nan"),
+                       None if peak_frequency > 0.0 else list(self.preview.eta),
+                       (self.ring_stamps[recent], self.ring_rates[recent]),
+                       self.preview.samples(*self.needs(stamp, horizon)), tuple(candidates))
+
+    def submit(self, request: Request) -> None:
+        """Evaluate ``request`` (on the executor, or at once): its choice is pending until ``poll`` applies it."""
+        future = (_Evaluated(self.evaluate, request) if self.executor is None
+                  else self.executor.submit(self.evaluate, request))
+        self.pending, self.overdue = (request, future), False
+
+    def poll(self, stamp: float, wait: bool) -> bool:
+        """At the measurement at ``stamp`` [s]: the pending choice takes effect once its moment (its stamp +
+        delay) has come and its evaluation is done, or, with ``wait``, the moment it is done (this call waits for
+        it). An evaluation that raised leaves no choice (the law's target), counted in ``failures``. True when a
+        choice (or its failure) took effect."""
+        if self.pending is None:
+            return False
+        request, future = self.pending
+        if stamp < request.stamp + request.delay - 1e-9:
+            return False
+        if not (wait or future.done()):
+            if not self.overdue:
+                self.late += 1
+                self.overdue = True
+            return False
+        self.pending, self.overdue = None, False
+        try:
+            self.choice = future.result()
+        except Exception as exc:  # noqa: BLE001 - the law's own target stands; the diagnostics say why
+            self.choice = None
+            self.failures += 1
+            self.last_failure = f"{type(exc).__name__}: {exc}"
+        return True
+
+    def choose(self, stamp: float, command: float, plant: tuple[float, float], every: float, horizon: float,
+               slack: float, rate_max: float, peak_frequency: float = 0.0, candidates=CANDIDATES) -> Choice | None:
+        """A choice at ``stamp`` [s] made and taken at once from the present command [N m s] and ``plant`` (Jp,
+        c_g); None (and the previous choice dropped) when the state estimate, the preview or ω0 is not there."""
+        request = self.request(stamp, command, command, plant, every, horizon, slack, rate_max, 0.0, peak_frequency,
+                               candidates)
+        self.choice = None if request is None else self.evaluate(request)
+        return self.choice
+
+    def evaluate(self, request: Request) -> Choice | None:
+        """The choice ``request`` asks for (None when ω0 cannot be had from the preview). Reads only
+        ``request`` and the planner's fixed parts (its models and filter): safe on a worker thread."""
+        r = request
+        omega0 = r.omega0 if r.record is None else peak_frequency(r.record, self.preview.sample_period)
+        if not omega0 > 0.0:
+            return None
+        model = self.model_for(r.plant)
+        stamp, horizon, (history_t, history_v) = r.stamp, r.horizon, r.history
+        # the prediction's output period: the measurements' mean period over the ring-speed history
         period = max((history_t[-1] - history_t[0]) / max(len(history_t) - 1, 1), 1e-3)
         n_sub = max(1, int(math.ceil(period / self.step - 1e-9)))
         stepper = Stepper(model, period / n_sub)
-        excitation = self.filter.table(*self.preview.samples(start, end))
-        x0 = self.observer.state()
+        periods = max(1, int(math.ceil(horizon / period - 1e-9)))
+        duration = periods * period
+        # the excitation's moments once, on the stage grid all the candidates' advances share
+        excitation = _OnGrid(self.filter.table(*r.elevation), stepper.stage_times(stamp, duration))
+        x0 = r.state
+        times = np.concatenate([history_t, stamp + period * np.arange(1, periods + 1)])
         scored = []
-        for cc in candidates:
-            t, x, records = stamp, x0, []
-            value = command
-            while t < stamp + horizon - 1e-9:  # the slew toward cc, then cc held
-                if value != cc:
-                    value = min(max(cc, value - rate_max * SLEW_STEP), value + rate_max * SLEW_STEP)
-                    length = SLEW_STEP
-                else:
-                    length = stamp + horizon - t
-                length = min(length, stamp + horizon - t)
-                m = max(1, int(round(length / period)))
-                rec, x, _ = stepper.run(t, x, m * period, value, excitation, record_every=n_sub)
-                records.append(rec)
-                t += m * period
-            states = np.vstack([x0[None, :], *records])
+        for cc in r.candidates:
+            # one advance over the horizon, c_c per step: the slew toward the target held until the choice takes
+            # effect, then toward cc, which is held (the kernel runs without the GIL: the measurements go on)
+            values = slew_schedule(r.command, r.held, cc, periods, int(round(r.delay / period)),
+                                   max(1, int(round(SLEW_STEP / period))), r.rate_max * SLEW_STEP)
+            rec, _, _ = stepper.run(stamp, x0, duration, np.repeat(values, n_sub), excitation, record_every=n_sub)
+            states = np.vstack([x0[None, :], rec])
             ring = np.concatenate([history_v, model.joint_velocities(states[1:])[:, 2]])
-            times = np.concatenate([history_t, stamp + period * np.arange(1, len(states))])
             scored.append((band_share(times, ring, omega0, len(history_v)), net_energy(model, states, period), cc))
-        self.choice = Choice(stamp, float(pick(scored, slack)), tuple(s[0] for s in scored),
-                             tuple(s[1] for s in scored), omega0)
-        self.next_choice = stamp + every
-        return self.choice
+        return Choice(stamp, float(pick(scored, slack=r.slack)), tuple(s[0] for s in scored),
+                      tuple(s[1] for s in scored), omega0)
+
+
+def slew_schedule(command: float, held: float, cc: float, periods: int, delay_periods: int, slew_periods: int,
+                  slew: float) -> np.ndarray:
+    """The c_c [N m s] per output period of a candidate: from ``command``, toward ``held`` until ``delay_periods``,
+    then toward ``cc``; each step toward a target moves by at most ``slew`` and lasts ``slew_periods`` (the last
+    step of a phase may be cut short by its end); a target reached is held."""
+    values = np.empty(periods)
+    value = command
+    for start, stop, target in ((0, min(delay_periods, periods), held), (min(delay_periods, periods), periods, cc)):
+        k = start
+        while k < stop:
+            if value != target:
+                value = min(max(target, value - slew), value + slew)
+                length = slew_periods
+            else:
+                length = stop - k
+            values[k:min(k + length, stop)] = value
+            k += length
+    return values
+
+
+class _OnGrid:
+    """An excitation's moments computed once on one stage grid, for the several advances over that grid."""
+
+    def __init__(self, excitation, stage_times: np.ndarray):
+        self.stage_times = stage_times
+        self.values = excitation.moments(stage_times)
+
+    def moments(self, t):
+        if not np.array_equal(t, self.stage_times):
+            raise ValueError("the moments were computed for another stage grid")
+        return self.values
