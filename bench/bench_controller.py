@@ -10,7 +10,15 @@ p99, max [µs], and the p99 of the calls whose c_c changed (cache misses). Goal:
 
 ``--predictive`` also runs the law's predictive mode (``law_plan_every`` 4 s, its model of the configured device,
 the sea's elevation 20 s ahead on a 50 Hz grid, the sea's ω0 given) on the same stream, after the law alone as
-the baseline of the same run: the calls that make a choice (one per 4 s) are reported apart from the others.
+the baseline of the same run. As in the node on a rig, its choices are evaluated on a worker thread
+(``law_plan_delay`` 0.5 s, not waited for). Unpaced, the stream runs ~50 times faster than real time, so nearly every
+call meets a choice under way (on the rig ~3 % do: 0.1 s of every 4 s): a bound on what the worker costs the
+measurement path. The calls during a choice are also reported apart; the choices' own wall time is reported, and
+how many were late (most, unpaced: they take effect when done).
+
+``--paced`` runs the stream at its real time (200 Hz; between calls the main thread sleeps, as a node waits for
+its next message): the rig's share of calls during a choice and the choices' real wall time, but every call then
+starts on a core that has just been idle, which on this VM costs more than the call itself (docs/benchmarks.md).
 
 Prints one JSON line, then a table. ``--duration 2`` is a quick smoke run.
 """
@@ -54,48 +62,84 @@ def measurement_stream(duration: float):
     return r.t, measured, sea, model
 
 
-def bench(duration: float, predictive: bool = False, stream=None) -> dict:
+class TimedExecutor:
+    """A one-thread pool that keeps each job's (start, end) [perf_counter s]."""
+
+    def __init__(self):
+        from concurrent.futures import ThreadPoolExecutor
+
+        self.pool, self.spans = ThreadPoolExecutor(max_workers=1), []
+
+    def submit(self, fn, arg):
+        def timed(a):
+            started = time.perf_counter()
+            try:
+                return fn(a)
+            finally:
+                self.spans.append((started, time.perf_counter()))
+
+        return self.pool.submit(timed, arg)
+
+
+def bench(duration: float, predictive: bool = False, stream=None, paced: bool = False) -> dict:
     from gyropto_ros.control import Controller, load_controller_config
 
     t, z, sea, model = stream or measurement_stream(duration)
     config = load_controller_config()
-    eta = None
+    eta, executor = None, None
     if predictive:
-        config = config.replace(law_plan_every=4.0, law_plan_peak_frequency=float(sea.peak_frequency))
+        config = config.replace(law_plan_every=4.0, law_plan_delay=0.5,
+                                law_plan_peak_frequency=float(sea.peak_frequency))
         eta = sea.elevation(0.02 * np.arange(int((duration + 20.0) / 0.02) + 1))
-    ctrl = Controller(config, plan_model=model if predictive else None)
+        executor = TimedExecutor()
+    ctrl = Controller(config, plan_model=model if predictive else None, plan_executor=executor, plan_wait=False)
     times = np.empty(len(t))
+    calls = np.empty((len(t), 2))  # (start, end) [perf_counter s]
     changed = np.zeros(len(t), bool)
-    chose = np.zeros(len(t), bool)
     cc = ctrl.command
     sent = 0
+    origin = time.perf_counter() + 0.01
     for k in range(len(t)):
+        if paced:  # the measurement arrives at its time
+            while (wait := origin + t[k] - time.perf_counter()) > 0.0:
+                time.sleep(wait)  # as a node waits for its next message: the GIL released, the core idle
         if predictive:  # the preview arrives between measurements (its own callback), outside the timing
             while sent < len(eta) and sent * 0.02 <= t[k] + 20.0:
                 ctrl.on_wave_sample(sent * 0.02, float(eta[sent]))
                 sent += 1
         before = cc
-        last_choice = ctrl.planner.next_choice if predictive else None
         t0 = time.perf_counter_ns()
         cc = ctrl.on_measurement(t[k], z[k], cc).coupling_cc
-        times[k] = (time.perf_counter_ns() - t0) * 1e-3
+        t1 = time.perf_counter_ns()
+        times[k] = (t1 - t0) * 1e-3
+        calls[k] = t0 * 1e-9, t1 * 1e-9
         changed[k] = cc != before
-        chose[k] = predictive and ctrl.planner.next_choice != last_choice
     warm = len(t) // 10  # skip the first 10 % (start-up, import warm-up)
-    steady = times[warm:][~chose[warm:]]
-    miss = times[warm:][changed[warm:] & ~chose[warm:]]
-    choices = times[warm:][chose[warm:]]
+    during = np.zeros(len(t), bool)
+    spans = np.array(executor.spans if executor else []).reshape(-1, 2)
+    for start, end in spans:
+        during |= (calls[:, 1] > start) & (calls[:, 0] < end)
+    steady = times[warm:]
+    miss = times[warm:][changed[warm:]]
+    concurrent = times[warm:][during[warm:]]
+    choice_ms = (spans[:, 1] - spans[:, 0]) * 1e3
     return {
         "what": "controller compute per measurement (Controller.on_measurement)" + (
-            ", predictive mode" if predictive else ""),
-        "choices": int(choices.size),
-        "choice_p50_ms": float(np.percentile(choices, 50)) * 1e-3 if choices.size else float("nan"),
-        "choice_max_ms": float(choices.max()) * 1e-3 if choices.size else float("nan"),
+            ", predictive mode (choices on a worker thread)" if predictive else ""),
+        "paced": paced,
+        "choices": int(len(spans)),
+        "choices_late": int(ctrl.planner.late) if predictive else 0,
+        "choice_p50_ms": float(np.percentile(choice_ms, 50)) if len(spans) else float("nan"),
+        "choice_max_ms": float(choice_ms.max()) if len(spans) else float("nan"),
         "measurements": int(len(t)),
         "p50_us": float(np.percentile(steady, 50)),
         "p99_us": float(np.percentile(steady, 99)),
         "max_us": float(steady.max()),
         "p99_us_cc_changed": float(np.percentile(miss, 99)) if miss.size else float("nan"),
+        "fraction_during_choice": float(during[warm:].mean()),
+        "p99_us_during_choice": float(np.percentile(concurrent, 99)) if concurrent.size else float("nan"),
+        "p99_us_outside_choices": float(np.percentile(times[warm:][~during[warm:]], 99)) if (
+            ~during[warm:]).any() else float("nan"),
         "fraction_cc_changed": float(changed[warm:].mean()),
         "load_average_1min": os.getloadavg()[0],
         "goal_p99_us": GOAL_P99_US,
@@ -110,20 +154,25 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=120.0, help="seconds of 200 Hz measurements (default 120)")
     p.add_argument("--predictive", action="store_true", help="also the predictive mode (after the law alone)")
+    p.add_argument("--paced", action="store_true", help="the stream at its real time (200 Hz), not flat out")
     args = p.parse_args(argv)
     stream = measurement_stream(args.duration)
-    runs = [bench(args.duration, stream=stream)]
+    runs = [bench(args.duration, stream=stream, paced=args.paced)]
     if args.predictive:
-        runs.append(bench(args.duration, predictive=True, stream=stream))
+        runs.append(bench(args.duration, predictive=True, stream=stream, paced=args.paced))
         runs[1]["p99_ratio_to_law"] = runs[1]["p99_us"] / runs[0]["p99_us"]
     print(json.dumps(runs[0] if len(runs) == 1 else runs))
-    print("| what | p50 µs | p99 µs | max µs | p99 µs (c_c changed) | choices: p50 / max ms | goal |")
-    print("|---|---|---|---|---|---|---|")
+    print("| what | paced | p50 µs | p99 µs | max µs | p99 µs (c_c changed) | p99 µs during a choice (share) | "
+          "choices: p50 / max ms (late) | goal |")
+    print("|---|---|---|---|---|---|---|---|---|")
     for res in runs:
-        choices = (f"{res['choice_p50_ms']:.0f} / {res['choice_max_ms']:.0f} ({res['choices']})" if res["choices"]
-                   else "—")
-        print(f"| {res['what']} | {res['p50_us']:.0f} | {res['p99_us']:.0f} | {res['max_us']:.0f} | "
-              f"{res['p99_us_cc_changed']:.0f} | {choices} | p99 ≤ {GOAL_P99_US:.0f} (without the choices) |")
+        choices = (f"{res['choice_p50_ms']:.0f} / {res['choice_max_ms']:.0f} ({res['choices']} done, "
+                   f"{res['choices_late']} late)" if res["choices"] else "—")
+        during = (f"{res['p99_us_during_choice']:.0f} ({100 * res['fraction_during_choice']:.1f} %)"
+                  if res["choices"] else "—")
+        print(f"| {res['what']} | {'yes' if res['paced'] else 'no'} | {res['p50_us']:.0f} | {res['p99_us']:.0f} | "
+              f"{res['max_us']:.0f} | {res['p99_us_cc_changed']:.0f} | {during} | {choices} | "
+              f"p99 ≤ {GOAL_P99_US:.0f} |")
     return 0
 
 
