@@ -245,14 +245,24 @@ def test_the_prediction_holds_the_target_in_effect_until_the_choice_takes_effect
     assert delayed[1] != pytest.approx(at_once[1], rel=1e-4)  # the other one starts its slew 0.5 s later
 
 
-def test_on_a_worker_thread_the_commands_are_those_of_the_choices_made_at_once():
+def test_on_a_worker_thread_the_commands_are_those_of_the_choices_made_at_once(monkeypatch):
+    """With ``plan_wait`` a choice slower than its delay (here 0.2 s of wall time against 0.5 s of stamps that
+    pass in a few ms) is waited for: the commands are the batch twin's exactly."""
+    import time
     from concurrent.futures import ThreadPoolExecutor
 
     plant = run()[0]
     _, at_once = controller_commands(plant.model, wave=True, delay=0.5)
+    fast = Planner.evaluate
+
+    def evaluate_slowly(self, request):
+        time.sleep(0.2)
+        return fast(self, request)
+
+    monkeypatch.setattr(Planner, "evaluate", evaluate_slowly)
     with ThreadPoolExecutor(max_workers=1) as pool:
         core, threaded = controller_commands(plant.model, wave=True, delay=0.5, executor=pool, wait=True)
-    assert np.array_equal(threaded, at_once) and core.planner.choice is not None
+    assert np.array_equal(threaded, at_once) and core.planner.choice is not None and core.planner.late == 0
 
 
 class Held:
