@@ -11,7 +11,7 @@ p99, max [µs], and the p99 of the calls whose c_c changed (cache misses). Goal:
 ``--predictive`` also runs the law's predictive mode (``law_plan_every`` 4 s, its model of the configured device,
 the sea's elevation 20 s ahead on a 50 Hz grid, the sea's ω0 given) on the same stream, after the law alone as
 the baseline of the same run. As in the node on a rig, its choices are evaluated on a worker thread
-(``law_plan_delay`` 0.5 s, not waited for). Unpaced, the stream runs ~50 times faster than real time, so nearly every
+(``law_plan_delay`` as configured, 0.25 s; not waited for). Unpaced, the stream runs ~50 times faster than real time, so nearly every
 call meets a choice under way (on the rig ~3 % do: 0.1 s of every 4 s): a bound on what the worker costs the
 measurement path. The calls during a choice are also reported apart; the choices' own wall time is reported, and
 how many were late (most, unpaced: they take effect when done).
@@ -88,7 +88,7 @@ def bench(duration: float, predictive: bool = False, stream=None, paced: bool = 
     config = load_controller_config()
     eta, executor = None, None
     if predictive:
-        config = config.replace(law_plan_every=4.0, law_plan_delay=0.5,
+        config = config.replace(law_plan_every=4.0,
                                 law_plan_peak_frequency=float(sea.peak_frequency))
         eta = sea.elevation(0.02 * np.arange(int((duration + 20.0) / 0.02) + 1))
         executor = TimedExecutor()

@@ -43,7 +43,7 @@
     law_plan_horizon: 16.0           # [s] how far ahead the device model runs per candidate c_c
     law_plan_slack: 0.05             # take the most energy among candidates within this of the best in-band share
     law_plan_peak_frequency: 0.0     # [rad/s] ω0 of the band it holds; 0 = the wave preview's periodogram peak
-    law_plan_delay: 0.5              # [s] a choice takes effect this long after the measurement it is made from
+    law_plan_delay: 0.25             # [s] a choice takes effect this long after the measurement it is made from
                                      #     (its evaluation: ~0.1 s on a worker thread beside the measurements)
     law_utilisation_gain: 0.0        # [1/s] lock-utilisation factor: d ln(factor)/dt = gain · (reference − peak); 0 = off
     law_utilisation_proportional: 0.0  # lock-utilisation factor also × exp(this · (reference − utilisation)); 0 = off

@@ -41,7 +41,7 @@ def test_with_a_wave_preview_the_predictive_mode_chooses_from_the_candidates(con
             waves.publish(msg)
         rig.spin(1.0)
         # 5.5 s of stamps (the preview lets choices be made up to 5.9 s): on the wall clock the node does not wait for
-        # a choice, which takes effect at the first measurement 0.5 s (law_plan_delay) after its own once it is done
+        # a choice, which takes effect at the first measurement law_plan_delay (0.25 s) after its own once it is done
         rig.lockstep(int(5.5 / 0.005))
 
         def chose():
