@@ -328,3 +328,35 @@ def test_without_waiting_a_late_choice_is_counted_and_takes_effect_when_done_and
     assert core.planner.choice is None and math.isnan(mine.diagnostics["law_plan"])
     assert mine.diagnostics["law_plan_failures"] == 1
     assert mine.diagnostics["law_plan_last_failure"] == "RuntimeError: no convergence"
+
+
+def test_a_choice_that_never_comes_is_given_up_waited_for_or_not(monkeypatch):
+    """A hung evaluation leaves the law's target: on the wall clock once law_plan_every has passed after the
+    choice's moment, and with plan_wait after WAIT_LIMIT s of waiting (here 0.05 s)."""
+    from gyropto_ros.control import predict
+
+    plant, spectrum, t, states = run()
+    config = load_controller_config().replace(law_plan_every=4.0, law_plan_horizon=8.0, law_plan_delay=0.25,
+                                              law_plan_peak_frequency=float(spectrum.peak_frequency))
+    monkeypatch.setattr(predict, "WAIT_LIMIT", 0.05)
+    for wait in (False, True):
+        executor = Held()  # its futures never finish
+        core = Controller(config, plan_model=plant.model, plan_executor=executor, plan_wait=wait)
+        law = Controller(config)
+        sent, k = 0, 0
+        while core.planner.failures == 0:
+            while sent * 0.02 <= t[k] + 12.0:
+                core.on_wave_sample(sent * 0.02, float(spectrum.elevation(sent * 0.02)))
+                sent += 1
+            z = measured(plant.model, states[k])
+            mine, reference = core.on_measurement(t[k], z, 0.01), law.on_measurement(t[k], z, 0.01)
+            assert mine.coupling_cc == reference.coupling_cc  # the law's command throughout
+            k += 1
+        made = executor.jobs[0][1].stamp
+        if wait:  # at the choice's moment, after waiting
+            assert t[k - 1] == pytest.approx(made + 0.25, abs=PERIOD)
+            assert "not done after 0.05 s of waiting" in mine.diagnostics["law_plan_last_failure"]
+        else:
+            assert t[k - 1] == pytest.approx(made + 0.25 + 4.0, abs=PERIOD) and core.planner.late == 1
+            assert "not done 4 s after its moment" in mine.diagnostics["law_plan_last_failure"]
+        assert math.isnan(mine.diagnostics["law_plan"]) and core.planner.pending is None

@@ -216,7 +216,7 @@ class Controller:
                     planner.drop()  # no preview (or no state yet): the law's own target
                 else:
                     planner.submit(request)
-            planner.poll(stamp, self.plan_wait)
+            planner.poll(stamp, self.plan_wait, give_up=c.law_plan_every)  # a choice that never comes is dropped
             # a choice evaluated (or waited for) in this call holds it, ~0.1 s of wall time, while the measurements
             # queue: the watchdog does not count the controller's own work as their silence (on a wall clock it
             # would go stale at once)

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from concurrent.futures import TimeoutError as FutureTimeout
 
 import numpy as np
 
@@ -47,6 +48,7 @@ SPAN_MARGIN = 0.1  # [s] of elevation beyond what the horizon needs, either side
 PREVIEW_MEMORY = 200.0  # [s] elevation kept (the periodogram's record)
 PEAK_SMOOTHING = 0.15  # [rad/s] width of the periodogram's moving average
 PEAK_RANGE = (1.0, 15.0)  # [rad/s] where the peak is looked for
+WAIT_LIMIT = 2.0  # [s] of wall time a measurement waits at most for a late choice (``Planner.poll`` with wait)
 
 
 def net_energy(model, states: np.ndarray, period: float) -> float:
@@ -271,7 +273,7 @@ class _Evaluated:
     def done(self) -> bool:
         return True
 
-    def result(self):
+    def result(self, timeout=None):
         if self.error is not None:
             raise self.error
         return self.value
@@ -376,29 +378,41 @@ class Planner:
                   else self.executor.submit(self.evaluate, request))
         self.pending, self.overdue = (request, future), False
 
-    def poll(self, stamp: float, wait: bool) -> bool:
+    def poll(self, stamp: float, wait: bool, give_up: float = math.inf) -> bool:
         """At the measurement at ``stamp`` [s]: the pending choice takes effect once its moment (its stamp +
         delay) has come and its evaluation is done, or, with ``wait``, the moment it is done (this call waits for
-        it). An evaluation that raised leaves no choice (the law's target), counted in ``failures``. True when a
-        choice (or its failure) took effect."""
+        it, at most ``WAIT_LIMIT`` s of wall time). An evaluation that raised, one waited for in vain, or one not
+        done ``give_up`` s of stamps after its moment leaves no choice (the law's target), counted in
+        ``failures``. True when a choice (or its failure) took effect."""
         if self.pending is None:
             return False
         request, future = self.pending
-        if stamp < request.stamp + request.delay - 1e-9:
+        moment = request.stamp + request.delay
+        if stamp < moment - 1e-9:
             return False
         if not (wait or future.done()):
             if not self.overdue:
                 self.late += 1
                 self.overdue = True
-            return False
+            if stamp - moment < give_up:
+                return False
+            future.cancel()
+            self._fail(f"not done {give_up:g} s after its moment (the choice made at {request.stamp:.3f} s)")
+            return True
         self.pending, self.overdue = None, False
         try:
-            self.choice = future.result()
+            self.choice = future.result(timeout=WAIT_LIMIT)
+        except FutureTimeout:
+            future.cancel()
+            self._fail(f"not done after {WAIT_LIMIT:g} s of waiting (the choice made at {request.stamp:.3f} s)")
         except Exception as exc:  # noqa: BLE001 - the law's own target stands; the diagnostics say why
-            self.choice = None
-            self.failures += 1
-            self.last_failure = f"{type(exc).__name__}: {exc}"
+            self._fail(f"{type(exc).__name__}: {exc}")
         return True
+
+    def _fail(self, why: str) -> None:
+        self.choice, self.pending, self.overdue = None, None, False
+        self.failures += 1
+        self.last_failure = why
 
     def choose(self, stamp: float, command: float, plant: tuple[float, float], every: float, horizon: float,
                slack: float, rate_max: float, peak_frequency: float = 0.0, candidates=CANDIDATES) -> Choice | None:
