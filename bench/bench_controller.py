@@ -11,10 +11,11 @@ p99, max [µs], and the p99 of the calls whose c_c changed (cache misses). Goal:
 ``--predictive`` also runs the law's predictive mode (``law_plan_every`` 4 s, its model of the configured device,
 the sea's elevation 20 s ahead on a 50 Hz grid, the sea's ω0 given) on the same stream, after the law alone as
 the baseline of the same run. As in the node on a rig, its choices are evaluated on a worker thread
-(``law_plan_delay`` as configured, 0.25 s; not waited for). Unpaced, the stream runs ~50 times faster than real time, so nearly every
-call meets a choice under way (on the rig ~3 % do: 0.1 s of every 4 s): a bound on what the worker costs the
-measurement path. The calls during a choice are also reported apart; the choices' own wall time is reported, and
-how many were late (most, unpaced: they take effect when done).
+(``law_plan_delay`` as configured, 0.25 s; not waited for). Unpaced, the stream runs ~50 times faster than real
+time, so most calls meet a choice under way (on the rig ~3 % do: 0.1 s of every 4 s), and the choices, short of
+the GIL, take seconds: a bound on what the worker costs the measurement path. The calls during a choice are also
+reported apart; the choices' own wall time is reported, and how many were late (most, unpaced: they take effect
+when done).
 
 ``--paced`` runs the stream at its real time (200 Hz; between calls the main thread sleeps, as a node waits for
 its next message): the rig's share of calls during a choice and the choices' real wall time, but every call then
