@@ -360,3 +360,15 @@ def test_a_choice_that_never_comes_is_given_up_waited_for_or_not(monkeypatch):
             assert t[k - 1] == pytest.approx(made + 0.25 + 4.0, abs=PERIOD) and core.planner.late == 1
             assert "not done 4 s after its moment" in mine.diagnostics["law_plan_last_failure"]
         assert math.isnan(mine.diagnostics["law_plan"]) and core.planner.pending is None
+
+
+def test_an_executor_that_is_shut_down_leaves_the_law():
+    from concurrent.futures import ThreadPoolExecutor
+
+    plant = run()[0]
+    pool = ThreadPoolExecutor(max_workers=1)
+    pool.shutdown()
+    core, commands = controller_commands(plant.model, wave=True, delay=0.25, executor=pool, wait=False)
+    _, law = controller_commands(None, wave=True)
+    assert np.array_equal(commands, law) and core.planner.failures > 0
+    assert core.planner.last_failure.startswith("not evaluated: cannot schedule new futures after")

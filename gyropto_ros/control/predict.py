@@ -374,8 +374,14 @@ class Planner:
 
     def submit(self, request: Request) -> None:
         """Evaluate ``request`` (on the executor, or at once): its choice is pending until ``poll`` applies it."""
-        future = (_Evaluated(self.evaluate, request) if self.executor is None
-                  else self.executor.submit(self.evaluate, request))
+        if self.executor is None:
+            future = _Evaluated(self.evaluate, request)
+        else:
+            try:
+                future = self.executor.submit(self.evaluate, request)
+            except RuntimeError as exc:  # an executor shut down (the node going away): no choice, the law's target
+                self._fail(f"not evaluated: {exc}")
+                return
         self.pending, self.overdue = (request, future), False
 
     def poll(self, stamp: float, wait: bool, give_up: float = math.inf) -> bool:
