@@ -115,6 +115,8 @@ def bench(duration: float, predictive: bool = False, stream=None, paced: bool = 
         times[k] = (t1 - t0) * 1e-3
         calls[k] = t0 * 1e-9, t1 * 1e-9
         changed[k] = cc != before
+    if executor is not None:
+        executor.pool.shutdown(wait=True)  # a choice under way is finished and timed
     warm = len(t) // 10  # skip the first 10 % (start-up, import warm-up)
     during = np.zeros(len(t), bool)
     spans = np.array(executor.spans if executor else []).reshape(-1, 2)
