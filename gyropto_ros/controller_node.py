@@ -225,18 +225,18 @@ class ControllerNode(LifecycleNode):
 
     def _plan_model(self):
         """The predictive mode's model of the device (``plan_device_file``; "" = no predictive mode), its
-        integrator compiled here rather than in the first measurement's callback."""
+        kernels compiled here rather than in the first choice."""
         name = self.params["plan_device_file"]
         if not name:
             return None
-        from gyropto_ros.model.integrator import Stepper
+        from gyropto_ros.control.predict import compile_kernels
         from gyropto_ros.model.plant import build_plant
 
         try:
             model = build_plant(name, dof=4).model
         except (OSError, ValueError) as e:  # a ConfigError names the file and the key already
             raise ConfigError(f"plan_device_file = {name!r}{self.where}: {e}") from e
-        Stepper(model, 0.001).advance(0.0, model.initial_state(), 0.002, self.config.coupling_cc_safe)
+        compile_kernels(model)
         return model
 
     # -- callbacks -----------------------------------------------------------------------------------

@@ -275,6 +275,7 @@ class Held:
 
     def submit(self, fn, arg):
         future = self.future()
+        future.set_running_or_notify_cancel()  # running at once, as on a free worker: it can no longer be cancelled
         self.jobs.append((fn, arg, future))
         return future
 
@@ -360,6 +361,20 @@ def test_a_choice_that_never_comes_is_given_up_waited_for_or_not(monkeypatch):
             assert t[k - 1] == pytest.approx(made + 0.25 + 4.0, abs=PERIOD) and core.planner.late == 1
             assert "not done 4 s after its moment" in mine.diagnostics["law_plan_last_failure"]
         assert math.isnan(mine.diagnostics["law_plan"]) and core.planner.pending is None
+        # no new request queues behind the evaluation given up while it still runs; once it ends, the next goes
+        for _ in range(int(2.0 / PERIOD)):
+            while sent * 0.02 <= t[k] + 12.0:
+                core.on_wave_sample(sent * 0.02, float(spectrum.elevation(sent * 0.02)))
+                sent += 1
+            core.on_measurement(t[k], measured(plant.model, states[k]), 0.01)
+            k += 1
+        assert len(executor.jobs) == 1 and executor.jobs[0][1].stamp == made
+        executor.finish()
+        finished = t[k - 1]
+        while not executor.jobs:
+            core.on_measurement(t[k], measured(plant.model, states[k]), 0.01)
+            k += 1
+        assert executor.jobs[0][1].stamp == pytest.approx(max(made + 4.0, finished + PERIOD), abs=PERIOD)
 
 
 def test_an_executor_that_is_shut_down_leaves_the_law():

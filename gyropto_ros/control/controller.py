@@ -207,7 +207,7 @@ class Controller:
             planner.drop()
         else:
             started = time.perf_counter()
-            if planner.due(stamp) and planner.pending is None:
+            if planner.due(stamp) and planner.idle():
                 held = target if planner.choice is None else self._clamp(planner.choice.coupling_cc)
                 request = planner.request(stamp, self.command, held, self.law.plant(), c.law_plan_every,
                                           c.law_plan_horizon, c.law_plan_slack, c.coupling_cc_rate_max,

@@ -35,7 +35,7 @@ import numpy as np
 from gyropto_ros.metrics import SYNC_WINDOW, sync_mask
 from gyropto_ros.model.dynamics import GyroptoModel
 from gyropto_ros.model.excitation import ElevationExcitation
-from gyropto_ros.model.integrator import Stepper
+from gyropto_ros.model.integrator import Stepper, njit
 
 TWO_PI = 2.0 * math.pi
 CANDIDATES = (0.005, 0.0075, 0.01, 0.015, 0.02, 0.03, 0.052, 0.1)  # [N m s] the values compared at each choice
@@ -44,11 +44,54 @@ DEGREE = 3  # of that fit (RMS rate errors on quantised angles, 200 Hz: 0.013 ra
 MAX_GAP = 0.05  # [s] a longer gap between samples restarts the fit
 SLEW_STEP = 0.1  # [s] the slew toward a candidate is predicted in steps of this length
 RING_CAPACITY = 8192  # ring speeds kept: the sync window's at up to 800 Hz
+INTERVALS = 1024  # sample intervals kept before the radiation states are stepped through them
 SPAN_MARGIN = 0.1  # [s] of elevation beyond what the horizon needs, either side (whole output periods round up)
 PREVIEW_MEMORY = 200.0  # [s] elevation kept (the periodogram's record)
 PEAK_SMOOTHING = 0.15  # [rad/s] width of the periodogram's moving average
 PEAK_RANGE = (1.0, 15.0)  # [rad/s] where the peak is looked for
 WAIT_LIMIT = 2.0  # [s] of wall time a measurement waits at most for a late choice (``Planner.poll`` with wait)
+
+
+@njit(cache=True)
+def _step_radiation(x, A, B, intervals, count, step_cache, phi, gamma):
+    """Step the radiation states ``x`` (in place) through the first ``count`` rows (dt, φ̇1, φ̇3) of
+    ``intervals``; ``phi``, ``gamma`` (in place) are the step of dt ``step_cache[0]``, made again when dt changes."""
+    n = x.shape[0]
+    tmp = np.empty(n)
+    for k in range(count):
+        dt = intervals[k, 0]
+        if abs(dt - step_cache[0]) > 1e-9 * dt:  # (stamps n·T differ from T in their last bits)
+            A2 = A @ A
+            A3 = A2 @ A
+            for i in range(n):
+                for j in range(n):
+                    eye = 1.0 if i == j else 0.0
+                    phi[i, j] = eye + dt * A[i, j] + 0.5 * dt * dt * A2[i, j] + dt ** 3 / 6.0 * A3[i, j]
+                for c in range(2):
+                    acc = 0.0
+                    for j in range(n):
+                        eye = 1.0 if i == j else 0.0
+                        acc += (dt * eye + 0.5 * dt * dt * A[i, j] + dt ** 3 / 6.0 * A2[i, j]) * B[j, c]
+                    gamma[i, c] = acc
+            step_cache[0] = dt
+        r1, r3 = intervals[k, 1], intervals[k, 2]
+        for i in range(n):
+            acc = gamma[i, 0] * r1 + gamma[i, 1] * r3
+            for j in range(n):
+                acc += phi[i, j] * x[j]
+            tmp[i] = acc
+        for i in range(n):
+            x[i] = tmp[i]
+
+
+def compile_kernels(model) -> None:
+    """Compile the mode's numba kernels (the integrator's, the radiation steps') for ``model`` now: the first
+    choice would otherwise compile them in a measurement callback (~1 s; once per machine with numba's cache)."""
+    Stepper(model, 0.001).advance(0.0, model.initial_state(), 0.002, 0.01)
+    observer = StateObserver(model)
+    for k in range(2):
+        observer.observe(0.005 * k, [0.0] * 5)
+    observer._catch_up()
 
 
 def net_energy(model, states: np.ndarray, period: float) -> float:
@@ -75,23 +118,26 @@ def pick(candidates, slack: float) -> float:
 class StateObserver:
     """The model's state from the measured joint angles (contract order φ1, φ3, ψ, θ, ϑ).
 
-    Per sample it only unwraps the angles, keeps the last ``SPAN`` of them, and steps the radiation states with
-    each interval's mean float rates (the angle's change over the interval: its quantisation noise does not
-    accumulate, the integral telescopes); the cubic fit that gives the angles and rates at the newest sample is
-    made when the state is asked for (``state``, once per choice)."""
+    Per sample it only unwraps the angles, keeps the last ``SPAN`` of them, and keeps each interval's mean float
+    rates (the angle's change over the interval: its quantisation noise does not accumulate, the integral
+    telescopes), through which the radiation states are stepped; the steps and the cubic fit that gives the angles
+    and rates at the newest sample are made when the state is asked for (``state``, once per choice)."""
 
     def __init__(self, model):
         self.model = model
         # both radiation realisations as one system x' = A x + B (φ̇1, φ̇3), stepped over dt with the rates held:
         # x ← Φ x + Γ v, Φ = I + dt A + dt²/2 A² + dt³/6 A³, Γ = (dt + dt²/2 A + dt³/6 A²) B (the third-order Taylor
-        # of the exact step: ≤ 1e-5 at 5 ms), made again only when dt changes
+        # of the exact step: ≤ 1e-5 at 5 ms), made again only when dt changes. The intervals (dt, φ̇1, φ̇3) are kept
+        # per sample and stepped through in one compiled call when the state is asked for (or the buffer is full)
         rp, ry = model.rad_pitch, model.rad_yaw
         n = rp.n + ry.n
         A, B = np.zeros((n, n)), np.zeros((n, 2))
         A[:rp.n, :rp.n], A[rp.n:, rp.n:] = rp.A, ry.A
         B[:rp.n, 0], B[rp.n:, 1] = rp.B, ry.B
         self.radiation = (A, B)
-        self.discrete_step, self.phi, self.gamma = 0.0, np.eye(n), np.zeros((n, 2))
+        self.step_cache = np.zeros(1)  # [dt of Φ, Γ]
+        self.phi, self.gamma = np.eye(n), np.zeros((n, 2))
+        self.intervals = np.zeros((INTERVALS, 3))  # (dt, φ̇1, φ̇3) not yet stepped through
         self.reset()
 
     def reset(self) -> None:
@@ -102,7 +148,8 @@ class StateObserver:
         self.last_raw: list[float] | None = None
         self.unwrapped = [0.0] * 5
         self.mean_rates = [0.0] * 5  # over the last interval [rad/s]
-        self.radiation_state = np.zeros(self.radiation[0].shape[0])
+        self._radiation_state = np.zeros(self.radiation[0].shape[0])
+        self.pending_intervals = 0
         self.last_stamp: float | None = None
 
     @property
@@ -133,16 +180,24 @@ class StateObserver:
         self.written += 1
         self.count = min(self.count + 1, SPAN)
         if dt > 0.0:
-            self._advance_radiation(dt)
+            interval = self.intervals[self.pending_intervals]
+            interval[0], interval[1], interval[2] = dt, self.mean_rates[0], self.mean_rates[1]
+            self.pending_intervals += 1
+            if self.pending_intervals == INTERVALS:
+                self._catch_up()
 
-    def _advance_radiation(self, dt: float) -> None:
-        if abs(dt - self.discrete_step) > 1e-9 * dt:  # (stamps n·T differ from T in their last bits)
+    @property
+    def radiation_state(self) -> np.ndarray:
+        """The float's radiation states at the newest sample."""
+        self._catch_up()
+        return self._radiation_state
+
+    def _catch_up(self) -> None:
+        if self.pending_intervals:
             A, B = self.radiation
-            A2 = A @ A
-            self.phi = np.eye(A.shape[0]) + dt * A + 0.5 * dt * dt * A2 + dt ** 3 / 6.0 * (A2 @ A)
-            self.gamma = (dt * np.eye(A.shape[0]) + 0.5 * dt * dt * A + dt ** 3 / 6.0 * A2) @ B
-            self.discrete_step = dt
-        self.radiation_state = self.phi @ self.radiation_state + self.gamma @ self.mean_rates[:2]
+            _step_radiation(self._radiation_state, A, B, self.intervals, self.pending_intervals, self.step_cache,
+                            self.phi, self.gamma)
+            self.pending_intervals = 0
 
     def fit(self) -> tuple[np.ndarray, np.ndarray]:
         """(angles [rad], rates [rad/s]) at the newest sample: the cubic least-squares fit of the last ``SPAN``
@@ -307,6 +362,7 @@ class Planner:
         self.next_choice: float | None = None
         self.choice: Choice | None = None
         self.pending: tuple[Request, object] | None = None  # (request, future) of the choice being evaluated
+        self.evaluating = None  # the future of the last evaluation submitted (pending, or given up and still running)
         self.overdue = False  # the pending choice's moment has passed and its evaluation is not done
         self.late = 0  # choices that took effect after their moment (their evaluation was not done in time)
         self.failures = 0  # evaluations that raised (the law's target stood)
@@ -382,7 +438,12 @@ class Planner:
             except RuntimeError as exc:  # an executor shut down (the node going away): no choice, the law's target
                 self._fail(f"not evaluated: {exc}")
                 return
-        self.pending, self.overdue = (request, future), False
+        self.pending, self.overdue, self.evaluating = (request, future), False, future
+
+    def idle(self) -> bool:
+        """No choice pending, and the executor's last evaluation (one given up included) is over: a new request
+        does not queue behind one still running."""
+        return self.pending is None and (self.evaluating is None or self.evaluating.done())
 
     def poll(self, stamp: float, wait: bool, give_up: float = math.inf) -> bool:
         """At the measurement at ``stamp`` [s]: the pending choice takes effect once its moment (its stamp +
