@@ -151,19 +151,43 @@ def test_the_planner_makes_no_choice_without_a_preview_that_covers_the_horizon()
     assert planner.choose(now, 0.01, plan, 4.0, 8.0, 0.05, 0.05, 0.0) is None
 
 
+def plan_config(delay: float = 0.0):
+    """The configuration of the Controller tests: a choice every 4 s, 8 s ahead, the sea's ω0 given."""
+    return load_controller_config().replace(law_plan_every=4.0, law_plan_horizon=8.0, law_plan_delay=delay,
+                                            law_plan_peak_frequency=float(run()[1].peak_frequency))
+
+
+def feed_preview(core, sent: int, until: float) -> int:
+    """The run's sea elevation on the 50 Hz grid from sample ``sent`` to ``until`` [s]; the next sample's index."""
+    spectrum = run()[1]
+    while sent * 0.02 <= until:
+        core.on_wave_sample(sent * 0.02, float(spectrum.elevation(sent * 0.02)))
+        sent += 1
+    return sent
+
+
+def slow_evaluation(monkeypatch, seconds: float) -> None:
+    """Every choice's evaluation takes ``seconds`` more of wall time."""
+    import time
+
+    fast = Planner.evaluate
+
+    def evaluate_slowly(self, request):
+        time.sleep(seconds)
+        return fast(self, request)
+
+    monkeypatch.setattr(Planner, "evaluate", evaluate_slowly)
+
+
 def controller_commands(plan_model, wave: bool, duration: float = 30.0, delay: float = 0.0, executor=None,
                         wait: bool = True):
     """The Controller's commands over the run's angles (the run's own c_c applied throughout)."""
     plant, spectrum, t, states = run()
-    config = load_controller_config().replace(law_plan_every=4.0, law_plan_horizon=8.0, law_plan_delay=delay,
-                                              law_plan_peak_frequency=float(spectrum.peak_frequency))
-    core = Controller(config, plan_model=plan_model, plan_executor=executor, plan_wait=wait)
+    core = Controller(plan_config(delay), plan_model=plan_model, plan_executor=executor, plan_wait=wait)
     out, sent = [], 0
     for k in range(int(duration / PERIOD)):
         if wave:
-            while sent * 0.02 <= t[k] + 12.0:
-                core.on_wave_sample(sent * 0.02, float(spectrum.elevation(sent * 0.02)))
-                sent += 1
+            sent = feed_preview(core, sent, t[k] + 12.0)
         out.append(core.on_measurement(t[k], measured(plant.model, states[k]), 0.01).coupling_cc)
     return core, np.array(out)
 
@@ -195,16 +219,8 @@ def test_with_the_preview_the_controller_commands_the_choices_within_its_limits(
 def test_the_time_a_choice_takes_is_not_counted_as_the_measurements_silence(monkeypatch):
     """A choice holds the measurement call (~0.1 s); on a wall clock the watchdog would then find the last arrival
     older than its timeout at once, and command the safe c_c, though the measurements were only queued."""
-    import time
-
     plant = run()[0]
-    slow = Planner.evaluate
-
-    def evaluate_slowly(self, request):
-        time.sleep(0.3)
-        return slow(self, request)
-
-    monkeypatch.setattr(Planner, "evaluate", evaluate_slowly)
+    slow_evaluation(monkeypatch, 0.3)
     core, _ = controller_commands(plant.model, wave=True, duration=21.0)
     _, spectrum, t, states = run()
     for i in range(int(33.0 / 0.02), int(40.0 / 0.02)):  # the preview on (the helper gave it to 33 s)
@@ -248,18 +264,11 @@ def test_the_prediction_holds_the_target_in_effect_until_the_choice_takes_effect
 def test_on_a_worker_thread_the_commands_are_those_of_the_choices_made_at_once(monkeypatch):
     """With ``plan_wait`` a choice slower than its delay (here 0.2 s of wall time against 0.5 s of stamps that
     pass in a few ms) is waited for: the commands are the batch twin's exactly."""
-    import time
     from concurrent.futures import ThreadPoolExecutor
 
     plant = run()[0]
     _, at_once = controller_commands(plant.model, wave=True, delay=0.5)
-    fast = Planner.evaluate
-
-    def evaluate_slowly(self, request):
-        time.sleep(0.2)
-        return fast(self, request)
-
-    monkeypatch.setattr(Planner, "evaluate", evaluate_slowly)
+    slow_evaluation(monkeypatch, 0.2)
     with ThreadPoolExecutor(max_workers=1) as pool:
         core, threaded = controller_commands(plant.model, wave=True, delay=0.5, executor=pool, wait=True)
     assert np.array_equal(threaded, at_once) and core.planner.choice is not None and core.planner.late == 0
@@ -288,9 +297,8 @@ class Held:
 
 
 def test_without_waiting_a_late_choice_is_counted_and_takes_effect_when_done_and_a_failed_one_leaves_the_law():
-    plant, spectrum, t, states = run()
-    config = load_controller_config().replace(law_plan_every=4.0, law_plan_horizon=8.0, law_plan_delay=0.5,
-                                              law_plan_peak_frequency=float(spectrum.peak_frequency))
+    plant, _, t, states = run()
+    config = plan_config(0.5)
     executor = Held()
     core = Controller(config, plan_model=plant.model, plan_executor=executor, plan_wait=False)
     law = Controller(config)
@@ -298,9 +306,7 @@ def test_without_waiting_a_late_choice_is_counted_and_takes_effect_when_done_and
 
     def step(k):
         nonlocal sent
-        while sent * 0.02 <= t[k] + 12.0:
-            core.on_wave_sample(sent * 0.02, float(spectrum.elevation(sent * 0.02)))
-            sent += 1
+        sent = feed_preview(core, sent, t[k] + 12.0)
         z = measured(plant.model, states[k])
         return core.on_measurement(t[k], z, 0.01), law.on_measurement(t[k], z, 0.01)
 
@@ -336,9 +342,8 @@ def test_a_choice_that_never_comes_is_given_up_waited_for_or_not(monkeypatch):
     choice's moment, and with plan_wait after WAIT_LIMIT s of waiting (here 0.05 s)."""
     from gyropto_ros.control import predict
 
-    plant, spectrum, t, states = run()
-    config = load_controller_config().replace(law_plan_every=4.0, law_plan_horizon=8.0, law_plan_delay=0.25,
-                                              law_plan_peak_frequency=float(spectrum.peak_frequency))
+    plant, _, t, states = run()
+    config = plan_config(0.25)
     monkeypatch.setattr(predict, "WAIT_LIMIT", 0.05)
     for wait in (False, True):
         executor = Held()  # its futures never finish
@@ -346,9 +351,7 @@ def test_a_choice_that_never_comes_is_given_up_waited_for_or_not(monkeypatch):
         law = Controller(config)
         sent, k = 0, 0
         while core.planner.failures == 0:
-            while sent * 0.02 <= t[k] + 12.0:
-                core.on_wave_sample(sent * 0.02, float(spectrum.elevation(sent * 0.02)))
-                sent += 1
+            sent = feed_preview(core, sent, t[k] + 12.0)
             z = measured(plant.model, states[k])
             mine, reference = core.on_measurement(t[k], z, 0.01), law.on_measurement(t[k], z, 0.01)
             assert mine.coupling_cc == reference.coupling_cc  # the law's command throughout
@@ -363,9 +366,7 @@ def test_a_choice_that_never_comes_is_given_up_waited_for_or_not(monkeypatch):
         assert math.isnan(mine.diagnostics["law_plan"]) and core.planner.pending is None
         # no new request queues behind the evaluation given up while it still runs; once it ends, the next goes
         for _ in range(int(2.0 / PERIOD)):
-            while sent * 0.02 <= t[k] + 12.0:
-                core.on_wave_sample(sent * 0.02, float(spectrum.elevation(sent * 0.02)))
-                sent += 1
+            sent = feed_preview(core, sent, t[k] + 12.0)
             core.on_measurement(t[k], measured(plant.model, states[k]), 0.01)
             k += 1
         assert len(executor.jobs) == 1 and executor.jobs[0][1].stamp == made

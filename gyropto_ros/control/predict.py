@@ -53,16 +53,15 @@ WAIT_LIMIT = 2.0  # [s] of wall time a measurement waits at most for a late choi
 
 
 @njit(cache=True)
-def _step_radiation(x, A, B, intervals, count, step_cache, phi, gamma):
+def _step_radiation(x, A, A2, A3, B, intervals, count, step_cache, phi, gamma):
     """Step the radiation states ``x`` (in place) through the first ``count`` rows (dt, φ̇1, φ̇3) of
-    ``intervals``; ``phi``, ``gamma`` (in place) are the step of dt ``step_cache[0]``, made again when dt changes."""
+    ``intervals`` (A2, A3: A², A³); ``phi``, ``gamma`` (in place) are the step of dt ``step_cache[0]``, made again
+    when dt changes."""
     n = x.shape[0]
     tmp = np.empty(n)
     for k in range(count):
         dt = intervals[k, 0]
         if abs(dt - step_cache[0]) > 1e-9 * dt:  # (stamps n·T differ from T in their last bits)
-            A2 = A @ A
-            A3 = A2 @ A
             for i in range(n):
                 for j in range(n):
                     eye = 1.0 if i == j else 0.0
@@ -91,7 +90,7 @@ def compile_kernels(model) -> None:
     observer = StateObserver(model)
     for k in range(2):
         observer.observe(0.005 * k, [0.0] * 5)
-    observer._catch_up()
+    _ = observer.radiation_state  # steps through the interval just kept
 
 
 def net_energy(model, states: np.ndarray, period: float) -> float:
@@ -135,6 +134,7 @@ class StateObserver:
         A[:rp.n, :rp.n], A[rp.n:, rp.n:] = rp.A, ry.A
         B[:rp.n, 0], B[rp.n:, 1] = rp.B, ry.B
         self.radiation = (A, B)
+        self.powers = (A @ A, A @ A @ A)  # A², A³ of Φ's and Γ's Taylor terms
         self.step_cache = np.zeros(1)  # [dt of Φ, Γ]
         self.phi, self.gamma = np.eye(n), np.zeros((n, 2))
         self.intervals = np.zeros((INTERVALS, 3))  # (dt, φ̇1, φ̇3) not yet stepped through
@@ -194,9 +194,9 @@ class StateObserver:
 
     def _catch_up(self) -> None:
         if self.pending_intervals:
-            A, B = self.radiation
-            _step_radiation(self._radiation_state, A, B, self.intervals, self.pending_intervals, self.step_cache,
-                            self.phi, self.gamma)
+            (A, B), (A2, A3) = self.radiation, self.powers
+            _step_radiation(self._radiation_state, A, A2, A3, B, self.intervals, self.pending_intervals,
+                            self.step_cache, self.phi, self.gamma)
             self.pending_intervals = 0
 
     def fit(self) -> tuple[np.ndarray, np.ndarray]:

@@ -232,7 +232,7 @@ class Stepper:
     def run(self, t, x, duration, coupling_cc, excitation=None, record_every=0):
         """Like ``advance``; also returns the states after every ``record_every`` steps:
         ``(records (m, n_states), x_end, h)``. ``coupling_cc`` [N m s]: one value held, or one per step (an array
-        of as many values as the advance has steps, ``steps(duration)``)."""
+        of as many values as the advance has steps: ``ceil(duration / step)``)."""
         x = np.array(x, dtype=float)
         if x.shape != (self.model.n_states,):
             raise ValueError(f"state has shape {x.shape}, the model has {self.model.n_states} states")
@@ -261,10 +261,6 @@ class Stepper:
                     record[row] = x
                     row += 1
         return record, x, h
-
-    def steps(self, duration: float) -> int:
-        """The number of steps of an advance of ``duration`` [s]."""
-        return self._grid(0.0, duration)[0]
 
     def stage_times(self, t: float, duration: float) -> np.ndarray:
         """The times [s] at which an advance of ``duration`` from ``t`` asks for the excitation's moments."""
