@@ -5,12 +5,24 @@ from __future__ import annotations
 
 import math
 from functools import lru_cache
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from gyropto_ros.control import Controller, load_controller_config
-from gyropto_ros.control.predict import CANDIDATES, SPAN, Planner, StateObserver, WavePreview
+from gyropto_ros.control.predict import (
+    CANDIDATES,
+    LOG,
+    SLEW_STEP,
+    SPAN,
+    Planner,
+    StateObserver,
+    WavePreview,
+    band_share,
+    net_energy,
+    slew_schedule,
+)
 from gyropto_ros.jobs import evaluate
 from gyropto_ros.model.integrator import Stepper
 from gyropto_ros.model.sensors import quantise
@@ -72,6 +84,30 @@ def test_the_observer_restarts_its_fit_after_a_gap_and_on_a_non_finite_angle():
     assert not observer.ready and not np.any(observer.radiation_state)
 
 
+def test_the_observer_folds_its_log_in_whenever_it_fills_and_gives_the_same_state_and_ring_history():
+    """Samples are only logged per measurement and folded in when asked (or when the log is full): asked often
+    or only at the end of a run longer than the log, the state and the ring-speed history are the same."""
+    plant, _, t, states = run()
+    often, once = StateObserver(plant.model), StateObserver(plant.model)
+    end = LOG + 500
+    for k in range(end):
+        z = measured(plant.model, states[k % len(t)])
+        stamp = PERIOD * k
+        often.observe(stamp, z)
+        once.observe(stamp, z)
+        if k % 997 == 0 and often.ready:
+            often.state()
+    assert np.array_equal(often.state(), once.state())
+    since = PERIOD * (end - 1) - 10.0
+    (t_often, v_often), (t_once, v_once) = often.ring_history(since), once.ring_history(since)
+    assert np.array_equal(t_often, t_once) and np.array_equal(v_often, v_once)
+    assert len(t_once) == 2000 and t_once[0] > since  # the last 10 s, every sample
+    k = np.arange(end - 2000, end)  # the mean ring speed over each interval: the true one to a few quanta / 5 ms
+    truth = 0.5 * (states[k % len(t), 6] + states[(k - 1) % len(t), 6])
+    inside = (k % len(t)) != 0  # (the run's states start again there: a step of the angles, not an interval)
+    assert np.max(np.abs(v_once - truth)[inside]) < 0.5
+
+
 def test_the_wave_preview_keeps_a_gap_free_grid_and_refuses_bad_samples():
     w = WavePreview(0.02)
     assert not w.add(0.013, 0.1) and not w.add(0.02, float("nan")) and not w.add(float("inf"), 0.0)
@@ -130,6 +166,61 @@ def test_the_planner_predicts_what_the_device_does_from_its_estimate():
     assert choice.energies == pytest.approx(truth, rel=0.05)
     assert choice.energies[0] != pytest.approx(choice.energies[1], rel=0.05)  # the candidates differ
     assert choice.coupling_cc == (0.01, 0.03)[int(np.argmax(choice.energies))]  # slack 1: energy alone
+
+
+def test_the_compiled_scores_are_the_advance_band_share_and_net_energy_of_each_candidate_schedule():
+    """One compiled call scores every candidate; here each is done again with the integrator's own advance, the
+    slew schedule and the module's ``band_share`` and ``net_energy`` (a delay and a held target that differ from
+    the command, so that both phases of the schedule are there)."""
+    plant, spectrum, planner, now, _ = planner_with_truth()
+    plan = (plant.device.inertia_flywheel_polar, plant.device.generator_cg)
+    omega0, candidates = float(spectrum.peak_frequency), (0.005, 0.02, 0.1)
+    request = planner.request(now, 0.012, 0.03, plan, 4.0, 8.0, 0.05, 0.1, 0.5, omega0, candidates)
+    choice = planner.evaluate(request)
+    history_t, history_v = request.history
+    periods, n_sub = int(round(8.0 / PERIOD)), 5
+    stepper = Stepper(plant.model, PERIOD / n_sub)
+    m1, m3 = planner.filter.table(*request.elevation).moments(stepper.stage_times(now, 8.0))
+    moments = SimpleNamespace(moments=lambda t: (m1, m3))
+    times = np.concatenate([history_t, now + PERIOD * np.arange(1, periods + 1)])
+    for cc, share, energy in zip(candidates, choice.shares, choice.energies, strict=True):
+        values = slew_schedule(0.012, 0.03, cc, periods, 100, 20, 0.1 * SLEW_STEP)
+        assert values[0] == pytest.approx(0.022) and values[99] == 0.03 and values[-1] == cc
+        rec, _, _ = stepper.run(now, request.state, 8.0, np.repeat(values, n_sub), moments, record_every=n_sub)
+        states = np.vstack([request.state[None, :], rec])
+        ring = np.concatenate([history_v, plant.model.joint_velocities(states[1:])[:, 2]])
+        assert share == band_share(times, ring, omega0, len(history_v))
+        assert energy == pytest.approx(net_energy(plant.model, states, PERIOD), rel=1e-9)
+    assert len(set(choice.energies)) == 3 and 0.0 < max(choice.shares)
+
+
+def test_a_choice_evaluated_on_a_thread_does_not_stop_the_calling_thread_for_its_advances():
+    """The candidates' advances (a few tens of ms here) release the GIL: while a choice is evaluated on a worker
+    thread, the thread that takes the measurements is never stopped for long (with the GIL held through the
+    advances it would stop for all of them at once). Best of three, for a VM that stalls now and then."""
+    import threading
+    import time
+
+    plant, spectrum, planner, now, _ = planner_with_truth()
+    plan = (plant.device.inertia_flywheel_polar, plant.device.generator_cg)
+    request = planner.request(now, 0.01, 0.01, plan, 4.0, 8.0, 0.05, 0.05, 0.0, float(spectrum.peak_frequency))
+    planner.evaluate(request)  # compiled
+    started = time.perf_counter()
+    planner.evaluate(request)  # alone, this long
+    alone = time.perf_counter() - started
+    longest = []
+    for _ in range(3):
+        worker = threading.Thread(target=planner.evaluate, args=(request,))
+        stop, last = 0.0, time.perf_counter()
+        worker.start()
+        while worker.is_alive():
+            now_ = time.perf_counter()
+            stop, last = max(stop, now_ - last), now_
+        worker.join()
+        longest.append(stop)
+        if stop < 0.25 * alone:
+            break
+    assert min(longest) < 0.25 * alone, (longest, alone)
 
 
 def test_the_planner_holds_the_band_first_and_then_takes_the_energy():

@@ -32,10 +32,10 @@ from concurrent.futures import TimeoutError as FutureTimeout
 
 import numpy as np
 
-from gyropto_ros.metrics import SYNC_WINDOW, sync_mask
+from gyropto_ros.metrics import SYNC_TOLERANCE, SYNC_WINDOW, sync_mask
 from gyropto_ros.model.dynamics import GyroptoModel
 from gyropto_ros.model.excitation import ElevationExcitation
-from gyropto_ros.model.integrator import Stepper, njit
+from gyropto_ros.model.integrator import kernel_args, njit, rk4_kernel
 
 TWO_PI = 2.0 * math.pi
 CANDIDATES = (0.005, 0.0075, 0.01, 0.015, 0.02, 0.03, 0.052, 0.1)  # [N m s] the values compared at each choice
@@ -43,8 +43,7 @@ SPAN = 41  # samples of the cubic fit of each joint's angle (200 ms at 200 Hz)
 DEGREE = 3  # of that fit (RMS rate errors on quantised angles, 200 Hz: 0.013 rad/s float, 0.02 ring and flywheel)
 MAX_GAP = 0.05  # [s] a longer gap between samples restarts the fit
 SLEW_STEP = 0.1  # [s] the slew toward a candidate is predicted in steps of this length
-RING_CAPACITY = 8192  # ring speeds kept: the sync window's at up to 800 Hz
-INTERVALS = 1024  # sample intervals kept before the radiation states are stepped through them
+LOG = 8192  # samples logged: the sync window's ring speeds at up to 800 Hz
 SPAN_MARGIN = 0.1  # [s] of elevation beyond what the horizon needs, either side (whole output periods round up)
 PREVIEW_MEMORY = 200.0  # [s] elevation kept (the periodogram's record)
 PEAK_SMOOTHING = 0.15  # [rad/s] width of the periodogram's moving average
@@ -53,14 +52,43 @@ WAIT_LIMIT = 2.0  # [s] of wall time a measurement waits at most for a late choi
 
 
 @njit(cache=True)
-def _step_radiation(x, A, A2, A3, B, intervals, count, step_cache, phi, gamma):
-    """Step the radiation states ``x`` (in place) through the first ``count`` rows (dt, φ̇1, φ̇3) of
-    ``intervals`` (A2, A3: A², A³); ``phi``, ``gamma`` (in place) are the step of dt ``step_cache[0]``, made again
-    when dt changes."""
+def _catch_up(log, unwrapped, ring, start, stop, carry, x, A, A2, A3, B, step_cache, phi, gamma):
+    """Fold the logged samples ``start`` … ``stop`` − 1 (row k % len(log): stamp [s], five angles [rad]) into
+    the observer's state: each sample's angles unwrapped (into ``unwrapped``), its interval's mean ring speed
+    [rad/s] (into ``ring``; NaN where the sample starts a segment), and the radiation states ``x`` stepped
+    through the interval with its mean float rates. ``carry``: [samples before ``start`` (0 or 1), the last
+    stamp, its raw angles (5), its unwrapped angles (5), the last interval's mean rates (5)], updated in place.
+
+    A sample starts a segment (the angles re-seeded unwrapped) when it is the first, or when its stamp is not
+    0 < Δt ≤ ``MAX_GAP`` after the last; the radiation states then run on with the last rates over
+    min(Δt, ``MAX_GAP``). Φ, Γ of a step of dt (``phi``, ``gamma``; dt ``step_cache[0]``) are made again only when
+    dt changes: x ← Φ x + Γ v, Φ = I + dt A + dt²/2 A² + dt³/6 A³, Γ = (dt + dt²/2 A + dt³/6 A²) B (the
+    third-order Taylor of the exact step: ≤ 1e-5 at 5 ms; A2, A3: A², A³)."""
+    capacity = log.shape[0]
     n = x.shape[0]
     tmp = np.empty(n)
-    for k in range(count):
-        dt = intervals[k, 0]
+    for k in range(start, stop):
+        row = k % capacity
+        stamp = log[row, 0]
+        has_last = carry[0] > 0.5
+        gap = stamp - carry[1]
+        segment = (not has_last) or not (0.0 < gap <= MAX_GAP)
+        for j in range(5):
+            raw = log[row, 1 + j]
+            if segment:
+                carry[7 + j] = raw
+            else:
+                step = raw - carry[2 + j]
+                step -= TWO_PI * np.round(step / TWO_PI)
+                carry[7 + j] += step
+                carry[12 + j] = step / gap
+            carry[2 + j] = raw
+            unwrapped[row, j] = carry[7 + j]
+        ring[row] = np.nan if segment else carry[14]
+        dt = min(gap, MAX_GAP) if has_last else 0.0
+        carry[0], carry[1] = 1.0, stamp
+        if dt <= 0.0:
+            continue
         if abs(dt - step_cache[0]) > 1e-9 * dt:  # (stamps n·T differ from T in their last bits)
             for i in range(n):
                 for j in range(n):
@@ -73,7 +101,7 @@ def _step_radiation(x, A, A2, A3, B, intervals, count, step_cache, phi, gamma):
                         acc += (dt * eye + 0.5 * dt * dt * A[i, j] + dt ** 3 / 6.0 * A2[i, j]) * B[j, c]
                     gamma[i, c] = acc
             step_cache[0] = dt
-        r1, r3 = intervals[k, 1], intervals[k, 2]
+        r1, r3 = carry[12], carry[13]
         for i in range(n):
             acc = gamma[i, 0] * r1 + gamma[i, 1] * r3
             for j in range(n):
@@ -84,13 +112,17 @@ def _step_radiation(x, A, A2, A3, B, intervals, count, step_cache, phi, gamma):
 
 
 def compile_kernels(model) -> None:
-    """Compile the mode's numba kernels (the integrator's, the radiation steps') for ``model`` now: the first
-    choice would otherwise compile them in a measurement callback (~1 s; once per machine with numba's cache)."""
-    Stepper(model, 0.001).advance(0.0, model.initial_state(), 0.002, 0.01)
+    """Compile the mode's numba kernels (the candidates' scores, the observer's catch-up) for ``model`` now: the first
+    choice would otherwise wait for them (a few seconds; once per machine with numba's cache)."""
+    excitation = ElevationExcitation(model.hydro)
+    dt = excitation.sample_period
+    score_candidates(model, excitation, (dt * np.arange(excitation.n_taps + 2), np.zeros(excitation.n_taps + 2)),
+                     excitation.history + dt, model.initial_state(), 0.001, 1, 1, 0.01, 0.01, (0.01,), 0, 1, 0.001,
+                     (np.array([-0.001, 0.0]), np.zeros(2)), 1.0)
     observer = StateObserver(model)
     for k in range(2):
         observer.observe(0.005 * k, [0.0] * 5)
-    _ = observer.radiation_state  # steps through the interval just kept
+    _ = observer.radiation_state  # folds in the samples just logged
 
 
 def net_energy(model, states: np.ndarray, period: float) -> float:
@@ -117,74 +149,66 @@ def pick(candidates, slack: float) -> float:
 class StateObserver:
     """The model's state from the measured joint angles (contract order φ1, φ3, ψ, θ, ϑ).
 
-    Per sample it only unwraps the angles, keeps the last ``SPAN`` of them, and keeps each interval's mean float
-    rates (the angle's change over the interval: its quantisation noise does not accumulate, the integral
-    telescopes), through which the radiation states are stepped; the steps and the cubic fit that gives the angles
-    and rates at the newest sample are made when the state is asked for (``state``, once per choice)."""
+    Per sample it only logs the stamp and the five angles (``LOG`` samples kept, a circular buffer); the rest is
+    made from the log when the state is asked for (``state``, once per choice; or when the log is full), in one
+    compiled call (``_catch_up``): the angles unwrapped, each interval's mean ring speed (the ring-speed history
+    the band test continues), and the float's radiation states integrated from each interval's mean float rates
+    (the angle's change over the interval: its quantisation noise does not accumulate, the integral telescopes)
+    with the model's own realisation x' = A x + B (φ̇1, φ̇3). The cubic fit of the last ``SPAN`` samples then
+    gives the angles and rates at the newest one."""
 
     def __init__(self, model):
         self.model = model
-        # both radiation realisations as one system x' = A x + B (φ̇1, φ̇3), stepped over dt with the rates held:
-        # x ← Φ x + Γ v, Φ = I + dt A + dt²/2 A² + dt³/6 A³, Γ = (dt + dt²/2 A + dt³/6 A²) B (the third-order Taylor
-        # of the exact step: ≤ 1e-5 at 5 ms), made again only when dt changes. The intervals (dt, φ̇1, φ̇3) are kept
-        # per sample and stepped through in one compiled call when the state is asked for (or the buffer is full)
         rp, ry = model.rad_pitch, model.rad_yaw
         n = rp.n + ry.n
         A, B = np.zeros((n, n)), np.zeros((n, 2))
         A[:rp.n, :rp.n], A[rp.n:, rp.n:] = rp.A, ry.A
         B[:rp.n, 0], B[rp.n:, 1] = rp.B, ry.B
         self.radiation = (A, B)
-        self.powers = (A @ A, A @ A @ A)  # A², A³ of Φ's and Γ's Taylor terms
+        self.powers = (A @ A, A @ A @ A)  # A², A³ of the steps' Taylor terms
         self.step_cache = np.zeros(1)  # [dt of Φ, Γ]
         self.phi, self.gamma = np.eye(n), np.zeros((n, 2))
-        self.intervals = np.zeros((INTERVALS, 3))  # (dt, φ̇1, φ̇3) not yet stepped through
+        self.log = np.zeros((LOG, 6))  # sample k in row k % LOG: stamp [s], five angles [rad] as measured
+        self.unwrapped = np.zeros((LOG, 5))  # [rad], rows of the samples folded in
+        self.ring = np.zeros(LOG)  # the mean ring speed over each sample's interval [rad/s]; NaN: none
+        self.carry = np.zeros(17)  # ``_catch_up``'s
         self.reset()
 
     def reset(self) -> None:
-        self.stamps = np.zeros(SPAN)  # a circular buffer: sample k in row k % SPAN
-        self.angles = np.zeros((SPAN, 5))  # unwrapped
-        self.written = 0  # samples written since the reset
-        self.count = 0  # samples in the fit (≤ SPAN)
-        self.last_raw: list[float] | None = None
-        self.unwrapped = [0.0] * 5
-        self.mean_rates = [0.0] * 5  # over the last interval [rad/s]
-        self._radiation_state = np.zeros(self.radiation[0].shape[0])
-        self.pending_intervals = 0
+        self.written = 0  # samples logged since the reset
+        self.folded = 0  # of them, folded into the state (``_catch_up``)
+        self.segment = 0  # the sample that started the present segment (the fit's samples are from there on)
+        self.rated = 0  # samples with a ring speed (not the first of a segment)
         self.last_stamp: float | None = None
+        self.carry[:] = 0.0
+        self._radiation_state = np.zeros(self.radiation[0].shape[0])
+
+    @property
+    def count(self) -> int:
+        """Samples in the fit (≤ ``SPAN``)."""
+        return min(self.written - self.segment, SPAN)
 
     @property
     def ready(self) -> bool:
         return self.count == SPAN
 
     def observe(self, stamp: float, positions) -> None:
-        # plain floats: five values per sample cost less than numpy's per-call overhead
-        a = [float(p) for p in positions[:5]]
-        if not math.isfinite(sum(a)):  # a NaN or an infinity among them
+        p = positions
+        if not math.isfinite(stamp + p[0] + p[1] + p[2] + p[3] + p[4]):  # a NaN or an infinity among them
             self.reset()
             return
-        if self.last_stamp is not None and not 0.0 < stamp - self.last_stamp <= MAX_GAP:
-            self.count = 0  # the fit restarts; the radiation states run on with the last rates
-            self.last_raw = None
-        dt = 0.0 if self.last_stamp is None else min(stamp - self.last_stamp, MAX_GAP)
-        if self.last_raw is None:
-            self.unwrapped = a
+        last = self.last_stamp
+        if last is None or not 0.0 < stamp - last <= MAX_GAP:
+            self.segment = self.written  # the fit restarts; the radiation states run on with the last rates
         else:
-            steps = [x - y for x, y in zip(a, self.last_raw, strict=True)]
-            steps = [s - TWO_PI * round(s / TWO_PI) for s in steps]
-            self.unwrapped = [u + s for u, s in zip(self.unwrapped, steps, strict=True)]
-            self.mean_rates = [s / dt for s in steps]
-        self.last_raw, self.last_stamp = a, float(stamp)
-        row = self.written % SPAN
-        self.stamps[row] = stamp
-        self.angles[row] = self.unwrapped
+            self.rated += 1
+        row = self.log[self.written % LOG]
+        row[0] = stamp
+        row[1:] = p[:5]
         self.written += 1
-        self.count = min(self.count + 1, SPAN)
-        if dt > 0.0:
-            interval = self.intervals[self.pending_intervals]
-            interval[0], interval[1], interval[2] = dt, self.mean_rates[0], self.mean_rates[1]
-            self.pending_intervals += 1
-            if self.pending_intervals == INTERVALS:
-                self._catch_up()
+        self.last_stamp = stamp
+        if self.written - self.folded == LOG:
+            self._catch_up()
 
     @property
     def radiation_state(self) -> np.ndarray:
@@ -193,20 +217,33 @@ class StateObserver:
         return self._radiation_state
 
     def _catch_up(self) -> None:
-        if self.pending_intervals:
+        if self.folded < self.written:
             (A, B), (A2, A3) = self.radiation, self.powers
-            _step_radiation(self._radiation_state, A, A2, A3, B, self.intervals, self.pending_intervals,
-                            self.step_cache, self.phi, self.gamma)
-            self.pending_intervals = 0
+            _catch_up(self.log, self.unwrapped, self.ring, self.folded, self.written, self.carry,
+                      self._radiation_state, A, A2, A3, B, self.step_cache, self.phi, self.gamma)
+            self.folded = self.written
+
+    def _rows(self, first: int) -> np.ndarray:
+        """The log's rows of the samples ``first`` … newest (oldest first)."""
+        return np.arange(first, self.written) % LOG
+
+    def ring_history(self, since: float) -> tuple[np.ndarray, np.ndarray]:
+        """(stamps [s], mean ring speeds [rad/s]) of the samples logged after ``since`` [s] that have a ring
+        speed, oldest first."""
+        self._catch_up()
+        rows = self._rows(max(self.written - LOG, 0))
+        keep = rows[(self.log[rows, 0] > since) & np.isfinite(self.ring[rows])]
+        return self.log[keep, 0].copy(), self.ring[keep].copy()
 
     def fit(self) -> tuple[np.ndarray, np.ndarray]:
         """(angles [rad], rates [rad/s]) at the newest sample: the cubic least-squares fit of the last ``SPAN``
         (``ready``)."""
-        order = (self.written + np.arange(SPAN)) % SPAN  # oldest first
-        tau = self.stamps[order] - self.stamps[order[-1]]
+        self._catch_up()
+        order = self._rows(self.written - SPAN)
+        tau = self.log[order, 0] - self.log[order[-1], 0]
         scale = max(-tau[0], 1e-9)  # in units of the span, for a well-conditioned basis
         basis = np.vstack([(tau / scale) ** d for d in range(DEGREE + 1)]).T
-        coefficients = np.linalg.lstsq(basis, self.angles[order], rcond=None)[0]
+        coefficients = np.linalg.lstsq(basis, self.unwrapped[order], rcond=None)[0]
         return coefficients[0], coefficients[1] / scale
 
     def state(self) -> np.ndarray:
@@ -356,9 +393,6 @@ class Planner:
         self.observer = StateObserver(model)
         self.preview = WavePreview()
         self.filter = ElevationExcitation(model.hydro, self.preview.sample_period)
-        # the ring's speed [rad/s] at the measurements [s] (a circular buffer: no allocation per sample)
-        self.ring_stamps, self.ring_rates = np.full(RING_CAPACITY, -np.inf), np.zeros(RING_CAPACITY)
-        self.ring_count = 0
         self.next_choice: float | None = None
         self.choice: Choice | None = None
         self.pending: tuple[Request, object] | None = None  # (request, future) of the choice being evaluated
@@ -372,7 +406,6 @@ class Planner:
     def reset(self) -> None:
         """After a time jump or a fault: the state estimate and the choice are forgotten (the preview is kept)."""
         self.observer.reset()
-        self.ring_stamps[:], self.ring_count = -np.inf, 0
         self.next_choice = None
         self.drop()
 
@@ -384,10 +417,6 @@ class Planner:
 
     def observe(self, stamp: float, positions) -> None:
         self.observer.observe(stamp, positions)
-        if self.observer.count > 1:  # the ring's mean speed over the interval (its 10 s mean is exact)
-            i = self.ring_count % RING_CAPACITY
-            self.ring_stamps[i], self.ring_rates[i] = stamp, self.observer.mean_rates[2]
-            self.ring_count += 1
 
     def needs(self, stamp: float, horizon: float) -> tuple[float, float]:
         """The span of elevation stamps [s] a choice at ``stamp`` needs."""
@@ -396,7 +425,7 @@ class Planner:
 
     def can_choose(self, stamp: float, horizon: float) -> bool:
         """The state estimate is there and the preview covers what a choice at ``stamp`` needs (cheap)."""
-        return self.observer.ready and self.ring_count > 1 and self.preview.covers(*self.needs(stamp, horizon))
+        return self.observer.ready and self.observer.rated > 1 and self.preview.covers(*self.needs(stamp, horizon))
 
     def due(self, stamp: float) -> bool:
         return self.next_choice is None or stamp >= self.next_choice - 1e-9
@@ -418,14 +447,12 @@ class Planner:
         state estimate or the preview is not there (``can_choose``). Cheap: the fit and copies of the buffers."""
         if not self.can_choose(stamp, horizon):
             return None
-        order = np.argsort(self.ring_stamps)  # oldest first; the unfilled slots (-inf) ahead of them
-        recent = order[self.ring_stamps[order] > stamp - SYNC_WINDOW]
         self.next_choice = stamp + every
         return Request(float(stamp), self.observer.state(), float(command), float(held), float(delay),
                        (float(plant[0]), float(plant[1])), float(horizon), float(slack), float(rate_max),
                        peak_frequency if peak_frequency > 0.0 else float("nan"),
                        None if peak_frequency > 0.0 else list(self.preview.eta),
-                       (self.ring_stamps[recent], self.ring_rates[recent]),
+                       self.observer.ring_history(stamp - SYNC_WINDOW),
                        self.preview.samples(*self.needs(stamp, horizon)), tuple(candidates))
 
     def submit(self, request: Request) -> None:
@@ -498,31 +525,155 @@ class Planner:
         if not omega0 > 0.0:
             return None
         model = self.model_for(r.plant)
-        stamp, horizon, (history_t, history_v) = r.stamp, r.horizon, r.history
+        history_t, history_v = r.history
         # the prediction's output period: the measurements' mean period over the ring-speed history
         period = max((history_t[-1] - history_t[0]) / max(len(history_t) - 1, 1), 1e-3)
         n_sub = max(1, int(math.ceil(period / self.step - 1e-9)))
-        stepper = Stepper(model, period / n_sub)
-        periods = max(1, int(math.ceil(horizon / period - 1e-9)))
-        duration = periods * period
-        # the excitation's moments once, on the stage grid all the candidates' advances share
-        excitation = _OnGrid(self.filter.table(*r.elevation), stepper.stage_times(stamp, duration))
-        x0 = r.state
-        times = np.concatenate([history_t, stamp + period * np.arange(1, periods + 1)])
-        scored = []
-        for cc in r.candidates:
-            # one advance over the horizon, c_c per step: the slew toward the target held until the choice takes
-            # effect, then toward cc, which is held (the kernel runs without the GIL: the measurements go on)
-            values = slew_schedule(r.command, r.held, cc, periods, int(round(r.delay / period)),
-                                   max(1, int(round(SLEW_STEP / period))), r.rate_max * SLEW_STEP)
-            rec, _, _ = stepper.run(stamp, x0, duration, np.repeat(values, n_sub), excitation, record_every=n_sub)
-            states = np.vstack([x0[None, :], rec])
-            ring = np.concatenate([history_v, model.joint_velocities(states[1:])[:, 2]])
-            scored.append((band_share(times, ring, omega0, len(history_v)), net_energy(model, states, period), cc))
-        return Choice(stamp, float(pick(scored, slack=r.slack)), tuple(s[0] for s in scored),
-                      tuple(s[1] for s in scored), omega0)
+        periods = max(1, int(math.ceil(r.horizon / period - 1e-9)))
+        shares, energies = score_candidates(
+            model, self.filter, r.elevation, r.stamp, r.state, period, n_sub, periods, r.command, r.held,
+            r.candidates, int(round(r.delay / period)), max(1, int(round(SLEW_STEP / period))),
+            r.rate_max * SLEW_STEP, r.history, omega0)
+        scored = list(zip(shares, energies, r.candidates, strict=True))
+        return Choice(r.stamp, float(pick(scored, slack=r.slack)), shares, energies, omega0)
 
 
+def score_candidates(model, excitation, elevation, stamp: float, x0, period: float, n_sub: int, periods: int,
+                     command: float, held: float, candidates, delay_periods: int, slew_periods: int, slew: float,
+                     history, omega0: float) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """(in-band shares, net energies [J]) of the ``candidates`` [N m s], each one advance of ``model`` from the
+    state ``x0`` at ``stamp`` [s] over ``periods`` output periods [s] of ``n_sub`` RK4 steps each, with c_c per
+    period ``slew_schedule(command, held, candidate, periods, delay_periods, slew_periods, slew)``.
+
+    The excitation is ``excitation`` (an ``ElevationExcitation``) of the ``elevation`` (stamps [s] on its grid,
+    η [m]), its table's cubic at the advance's stage times (``ElevationExcitation.table`` then ``moments``, written
+    out). The share is ``band_share`` of the ring speed (``history``: (stamps [s], ring speeds [rad/s]) before
+    ``stamp``, then the prediction's at the output instants) from the first output instant on; the energy is
+    ``net_energy`` of the run. All of it is one compiled call that releases the GIL."""
+    stamps, eta = elevation
+    dt = excitation.sample_period
+    shares, energies = np.empty(len(candidates)), np.empty(len(candidates))
+    _score_candidates(np.array(x0, dtype=float), float(stamp), float(period), int(n_sub), int(periods),
+                      np.ascontiguousarray(excitation.taps), np.ascontiguousarray(eta, dtype=float),
+                      int(round(stamps[0] / dt)), float(dt), int(excitation.n_history), float(command),
+                      float(held), np.asarray(candidates, dtype=float), int(delay_periods), int(slew_periods),
+                      float(slew), kernel_args(model), _energy_terms(model),
+                      np.ascontiguousarray(history[0], dtype=float), np.ascontiguousarray(history[1], dtype=float),
+                      float(omega0), shares, energies)
+    return tuple(shares.tolist()), tuple(energies.tolist())
+
+
+def _energy_terms(model) -> tuple[float, float, float, float, float]:
+    """(c_g [N m s], 1 when the generator is on the flywheel else 0, N, ½ J2r, ½ Jp [kg m²]) of ``model``: its
+    generator power and spin energy as ``_score_candidates`` computes them (``GyroptoModel.generator_power``,
+    ``spin_energy``)."""
+    device = model.device
+    return (float(device.generator_cg), 1.0 if model.generator_location == "flywheel" else 0.0,
+            float(device.gear_ratio), 0.5 * device.inertia_ring_free, 0.5 * device.inertia_flywheel_polar)
+
+
+@njit(cache=True, nogil=True)
+def _stage_moments(taps, eta, first, dt, n_history, t0, h, n):
+    """(m1, m3) [N m] at the 2n + 1 stage times t0 + k h/2 of an advance of n steps h [s]: the moments of the
+    elevation samples ``eta`` [m] (sample ``first`` at first·dt [s]) by the impulse response's ``taps``
+    (``ElevationExcitation``: the same sums in the same order), on a cubic Hermite table through them with
+    second-order finite-difference slopes (``TabulatedExcitation``, ``hermite_slopes``, ``Hermite``), the times
+    held inside the table."""
+    n_nodes = eta.shape[0] - taps.shape[1] + 1
+    nodes = np.empty(n_nodes)
+    values = np.zeros((2, n_nodes))
+    for k in range(n_nodes):
+        nodes[k] = (first + n_history + k) * dt
+    for i in range(taps.shape[1]):
+        for c in range(2):
+            for k in range(n_nodes):
+                values[c, k] += taps[c, i] * eta[k + i]
+    slopes = np.empty((2, n_nodes))
+    for c in range(2):
+        y = values[c]
+        for k in range(1, n_nodes - 1):
+            a, b = nodes[k] - nodes[k - 1], nodes[k + 1] - nodes[k]
+            slopes[c, k] = (a * a * y[k + 1] - b * b * y[k - 1] + (b * b - a * a) * y[k]) / (a * b * (a + b))
+        a, b = nodes[1] - nodes[0], nodes[2] - nodes[1]
+        slopes[c, 0] = (-(2 * a + b) * b * y[0] + (a + b) ** 2 * y[1] - a * a * y[2]) / (a * b * (a + b))
+        a, b = nodes[-2] - nodes[-3], nodes[-1] - nodes[-2]
+        slopes[c, -1] = (b * b * y[-3] - (a + b) ** 2 * y[-2] + (2 * b + a) * a * y[-1]) / (a * b * (a + b))
+    out = np.empty((2, 2 * n + 1))
+    i = 0
+    for k in range(2 * n + 1):
+        t = min(max(t0 + 0.5 * h * k, nodes[0]), nodes[-1])
+        while i < n_nodes - 2 and nodes[i + 1] <= t:
+            i += 1
+        step = nodes[i + 1] - nodes[i]
+        x = t - nodes[i]
+        for c in range(2):
+            y0, s0, s1 = values[c, i], slopes[c, i], slopes[c, i + 1]
+            dy = (values[c, i + 1] - y0) / step
+            c2 = (3 * dy - 2 * s0 - s1) / step
+            c3 = (s0 + s1 - 2 * dy) / (step * step)
+            out[c, k] = ((c3 * x + c2) * x + s0) * x + y0
+    return out[0], out[1]
+
+
+@njit(cache=True, nogil=True)
+def _score_candidates(x0, stamp, period, n_sub, periods, taps, eta, first, dt, n_history, command, held, candidates,
+                      delay_periods, slew_periods, slew, model_args, energy_terms, history_t, history_v, omega0,
+                      shares, energies):
+    """``score_candidates`` into ``shares`` and ``energies``."""
+    p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy = model_args
+    cg, on_flywheel, gear_ratio, half_ring, half_flywheel = energy_terms
+    n = periods * n_sub
+    h = periods * period / n  # the step of ``Stepper`` over the horizon
+    m1, m3 = _stage_moments(taps, eta, first, dt, n_history, stamp, h, n)
+    n_hist = history_t.shape[0]
+    times = np.empty(n_hist + periods)
+    times[:n_hist] = history_t
+    for k in range(periods):
+        times[n_hist + k] = stamp + period * (k + 1)
+    ring = np.empty(n_hist + periods)
+    ring[:n_hist] = history_v
+    cum = np.empty(n_hist + periods)  # the trailing mean's trapezoid integral (``metrics.trailing_mean``)
+    cc = np.empty(n)
+    record = np.empty((periods, x0.shape[0]))
+    x = np.empty(x0.shape[0])
+    for j in range(candidates.shape[0]):
+        values = slew_schedule(command, held, candidates[j], periods, delay_periods, slew_periods, slew)
+        for k in range(n):
+            cc[k] = values[k // n_sub]
+        x[:] = x0
+        rk4_kernel(x, h, n, m1, m3, cc, p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy, n_sub, record)
+        # net energy: the generator's (trapezoid) plus the change of the spin energy
+        speed = x0[7] if on_flywheel > 0.5 else gear_ratio * x0[6]
+        last = cg * speed * speed
+        energy = 0.0
+        for k in range(periods):
+            speed = record[k, 7] if on_flywheel > 0.5 else gear_ratio * record[k, 6]
+            power = cg * speed * speed
+            energy += 0.5 * (power + last) * period
+            last = power
+            ring[n_hist + k] = record[k, 6]
+        end = record[periods - 1]
+        energies[j] = energy + (half_ring * end[6] ** 2 + half_flywheel * end[7] ** 2) - (
+            half_ring * x0[6] ** 2 + half_flywheel * x0[7] ** 2)
+        # in-band share from the first output instant on: |trailing mean| within the tolerance of omega0
+        cum[0] = 0.0
+        for k in range(1, ring.shape[0]):
+            cum[k] = cum[k - 1] + 0.5 * (ring[k] + ring[k - 1]) * (times[k] - times[k - 1])
+        first_in_window = 0
+        inside = 0
+        for k in range(ring.shape[0]):
+            while times[first_in_window] < times[k] - SYNC_WINDOW:
+                first_in_window += 1
+            if k < n_hist:
+                continue
+            span = times[k] - times[first_in_window]
+            mean = (cum[k] - cum[first_in_window]) / span if span > 0.0 else ring[k]
+            if abs(abs(mean) - omega0) <= SYNC_TOLERANCE * omega0:
+                inside += 1
+        shares[j] = inside / periods
+
+
+@njit(cache=True, nogil=True)
 def slew_schedule(command: float, held: float, cc: float, periods: int, delay_periods: int, slew_periods: int,
                   slew: float) -> np.ndarray:
     """The c_c [N m s] per output period of a candidate: from ``command``, toward ``held`` until ``delay_periods``,
@@ -530,7 +681,9 @@ def slew_schedule(command: float, held: float, cc: float, periods: int, delay_pe
     step of a phase may be cut short by its end); a target reached is held."""
     values = np.empty(periods)
     value = command
-    for start, stop, target in ((0, min(delay_periods, periods), held), (min(delay_periods, periods), periods, cc)):
+    switch = min(delay_periods, periods)
+    for phase in range(2):
+        start, stop, target = (0, switch, held) if phase == 0 else (switch, periods, cc)
         k = start
         while k < stop:
             if value != target:
@@ -541,16 +694,3 @@ def slew_schedule(command: float, held: float, cc: float, periods: int, delay_pe
             values[k:min(k + length, stop)] = value
             k += length
     return values
-
-
-class _OnGrid:
-    """An excitation's moments computed once on one stage grid, for the several advances over that grid."""
-
-    def __init__(self, excitation, stage_times: np.ndarray):
-        self.stage_times = stage_times
-        self.values = excitation.moments(stage_times)
-
-    def moments(self, t):
-        if not np.array_equal(t, self.stage_times):
-            raise ValueError("the moments were computed for another stage grid")
-        return self.values

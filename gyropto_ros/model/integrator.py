@@ -149,10 +149,11 @@ def _rhs_kernel(x, m1, m3, cc, p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy, out):
 
 
 @njit(cache=True, nogil=True)  # the GIL released: a predictive choice runs it on a worker thread beside the node
-def _rk4_kernel(x, h, n, m1, m3, cc, p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy, record_every, record):
+def rk4_kernel(x, h, n, m1, m3, cc, p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy, record_every, record):
     """``n`` RK4 steps of size ``h`` from ``x`` (modified in place). m1, m3: moments on the stage grid
     (2n+1 samples); cc: the coupling per step (n values), or one value held. Every ``record_every`` steps the state
-    is written to the next row of ``record``."""
+    is written to the next row of ``record``. p and the radiation arrays: ``kernel_args(model)``. Compiled code
+    calls it too (the predictive mode's choice: ``control/predict.py``)."""
     nx = x.shape[0]
     k1 = np.empty(nx)
     k2 = np.empty(nx)
@@ -186,14 +187,16 @@ def _rk4_kernel(x, h, n, m1, m3, cc, p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy, record_e
 def kernel_rhs(model: GyroptoModel, x, coupling_cc, m1, m3) -> np.ndarray:
     """The compiled right-hand side at one state (for tests against ``model.rhs``)."""
     out = np.empty(model.n_states)
-    _rhs_kernel(np.asarray(x, dtype=float), float(m1), float(m3), float(coupling_cc), model.params,
-                *_radiation_args(model), out)
+    _rhs_kernel(np.asarray(x, dtype=float), float(m1), float(m3), float(coupling_cc), *kernel_args(model), out)
     return out
 
 
-def _radiation_args(model):
+def kernel_args(model: GyroptoModel) -> tuple:
+    """The model as the compiled kernels take it: (p, Ap, Bp, Cp, Dp, Ay, By, Cy, Dy), its parameter vector and
+    its two radiation realisations."""
     rp, ry = model.rad_pitch, model.rad_yaw
-    return (np.ascontiguousarray(rp.A), np.ascontiguousarray(rp.B), np.ascontiguousarray(rp.C), float(rp.D),
+    return (model.params,
+            np.ascontiguousarray(rp.A), np.ascontiguousarray(rp.B), np.ascontiguousarray(rp.C), float(rp.D),
             np.ascontiguousarray(ry.A), np.ascontiguousarray(ry.B), np.ascontiguousarray(ry.C), float(ry.D))
 
 
@@ -209,7 +212,7 @@ class Stepper:
         self.model = model
         self.step = float(step)
         self.compiled = compiled
-        self._rad = _radiation_args(model)
+        self._args = kernel_args(model)
 
     def _grid(self, t, duration):
         n = max(1, int(math.ceil(duration / self.step - 1e-9)))
@@ -244,7 +247,7 @@ class Stepper:
         if cc.size not in (1, n):
             raise ValueError(f"{cc.size} coupling values for an advance of {n} steps")
         if self.compiled:
-            _rk4_kernel(x, h, n, m1, m3, cc, self.model.params, *self._rad, int(record_every), record)
+            rk4_kernel(x, h, n, m1, m3, cc, *self._args, int(record_every), record)
         else:
             rhs = self.model.rhs
             row = 0
