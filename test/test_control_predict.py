@@ -194,6 +194,27 @@ def test_the_compiled_scores_are_the_advance_band_share_and_net_energy_of_each_c
     assert len(set(choice.energies)) == 3 and 0.0 < max(choice.shares)
 
 
+def test_the_compiled_energy_follows_the_generator_on_the_spin_shaft_too():
+    """With the generator on the spin shaft its power is c_g (N ψ̇)², not c_g ϑ̇²: the compiled score's energy is
+    ``net_energy`` of that model's run (2 s, one candidate held from the start)."""
+    from gyropto_ros.control.predict import score_candidates
+    from gyropto_ros.model.dynamics import GyroptoModel
+
+    plant, spectrum, planner, now, x_true = planner_with_truth()
+    model = GyroptoModel(plant.device, plant.hydro, dof=4, generator_location="spin_shaft")
+    periods, n_sub = int(round(2.0 / PERIOD)), 5
+    stepper = Stepper(model, PERIOD / n_sub)
+    elevation = planner.preview.samples(*planner.needs(now, 2.0))
+    m1, m3 = planner.filter.table(*elevation).moments(stepper.stage_times(now, 2.0))
+    history = (now - PERIOD * np.arange(5, 0, -1), np.full(5, float(x_true[6])))
+    shares, energies = score_candidates(model, planner.filter, elevation, now, x_true, PERIOD, n_sub, periods, 0.02,
+                                        0.02, (0.02,), 0, 20, 1.0, history, float(spectrum.peak_frequency))
+    rec, _, _ = stepper.run(now, x_true, 2.0, 0.02, SimpleNamespace(moments=lambda t: (m1, m3)), record_every=n_sub)
+    states = np.vstack([x_true[None, :], rec])
+    assert energies[0] == pytest.approx(net_energy(model, states, PERIOD), rel=1e-9)
+    assert energies[0] != pytest.approx(net_energy(plant.model, states, PERIOD), rel=1e-3)  # the other generator
+
+
 def test_a_choice_evaluated_on_a_thread_does_not_stop_the_calling_thread_for_its_advances():
     """The candidates' advances (a few tens of ms here) release the GIL: while a choice is evaluated on a worker
     thread, the thread that takes the measurements is never stopped for long (with the GIL held through the
