@@ -41,7 +41,7 @@
     law_plan_every: 4.0              # [s] predictive mode (needs wave/elevation ≥ horizon + 2.1 s ahead): a choice of
                                      #     c_c this often; 0 = off. 4 s with the horizon below: docs/control.md §2
     law_plan_horizon: 16.0           # [s] how far ahead the device model runs per candidate c_c
-    law_plan_slack: 0.05             # take the most energy among candidates within this of the best in-band share
+    law_plan_slack: 0.3              # take the most energy among candidates within this of the best in-band share
     law_plan_peak_frequency: 0.0     # [rad/s] ω0 of the band it holds; 0 = the wave preview's periodogram peak
     law_plan_delay: 0.25             # [s] a choice takes effect this long after the measurement it is made from
                                      #     (its evaluation: ~0.1 s on a worker thread beside the measurements)
