@@ -27,6 +27,29 @@ def test_the_held_out_grid_covers_weak_and_long_seas_with_one_seed_each():
     assert set(ev.mismatch_seas()) <= set(held) and len(ev.mismatch_seas()) == 9
 
 
+def test_by_default_every_case_runs_on_all_25_held_out_seas_and_the_subgrid_is_asked_for():
+    import argparse
+    parser = argparse.ArgumentParser()
+    ev.add_arguments(parser)
+
+    def seas_per_case(argv):
+        args = parser.parse_args(argv)
+        todo = ev.plan(args.duration, args.seas, CASES, args.mismatch_seas == "all", args.bounds)
+        law = [arg for kind, arg in todo if kind == "run" and arg.policy == "law"]
+        return {c.name: {r.sea for r in law if r.case == c} for c in CASES}
+
+    held = set(ev.held_out_seas())
+    assert all(seas == held for seas in seas_per_case([]).values())
+    sub = seas_per_case(["--mismatch-seas", "subgrid"])
+    assert sub["nominal"] == held
+    assert all(seas == set(ev.mismatch_seas()) for name, seas in sub.items() if name != "nominal")
+    # bounds first (the longest jobs), the four plant cases, nominal and the float cases get them, on every sea
+    todo = ev.plan(120.0)
+    kinds = [kind for kind, _ in todo]
+    assert kinds == sorted(kinds)  # "bound" < "run"
+    assert len({(arg[0], arg[1].name) for kind, arg in todo if kind == "bound"}) == 7 * 25
+
+
 def test_steepness_uses_the_deep_water_peak_wavelength():
     assert Sea(0.5, 2.0, 1).steepness == pytest.approx(0.5 / (9.81 * 4.0 / (2 * math.pi)))
     assert Sea(0.3, 2.5, 1).steepness < ev.STEEPNESS_LIMIT < Sea(0.7, 1.6, 1).steepness

@@ -74,7 +74,8 @@ TUNING_TP = (1.7, 1.95, 2.4)
 TUNING_SEEDS = (1, 2)
 # The seas of the law's first tuning (seeds 1–2), kept here so that disjointness covers them too.
 EARLIER_TUNING = tuple((hs, tp, s) for hs, tp in ((0.4, 1.8), (0.5, 1.8), (0.6, 1.8), (0.5, 2.2)) for s in (1, 2))
-# The mismatch cases run on this 3 × 3 sub-grid of the held-out seas (compute; --mismatch-seas all for 25).
+# With --mismatch-seas subgrid the mismatch cases run on this 3 × 3 sub-grid of the held-out seas only: a quick
+# check (a third of the runs) whose verdicts hang on one or two seas; the default runs every case on all 25.
 MISMATCH_HS = (0.3, 0.5, 0.7)
 MISMATCH_TP = (1.6, 2.05, 2.5)
 
@@ -615,13 +616,9 @@ def _slug(name: str) -> str:
     return "_".join("".join(ch if ch.isalnum() or ch == "_" else " " for ch in name).split())
 
 
-def evaluate(duration: float, workers: int, out: Path, seas: str = "held-out", cases=CASES,
-             mismatch_all: bool = False, bounds: str = "plants", overrides=(), command: str = "",
-             progress=print) -> dict:
-    problems = check_disjoint(tuning_seas() + [Sea(*s) for s in EARLIER_TUNING], held_out_seas())
-    if problems:
-        raise RuntimeError(f"tuning and held-out seas overlap: {'; '.join(problems)}")
-    t0 = time.perf_counter()
+def plan(duration: float, seas: str = "held-out", cases=CASES, mismatch_all: bool = True, bounds: str = "plants",
+         overrides=()) -> list:
+    """The protocol's jobs, bounds first, then the law's runs, then the fixed runs (the longest first)."""
     main = held_out_seas() if seas == "held-out" else tuning_seas()
     todo = []
     for case in cases:
@@ -630,6 +627,17 @@ def evaluate(duration: float, workers: int, out: Path, seas: str = "held-out", c
                       or (bounds == "nominal" and case.name == "nominal"))
         todo += jobs(case_seas, case, duration, want_bound, overrides)
     todo.sort(key=lambda j: {"bound": 0, "run": 1}[j[0]] + (0 if j[0] == "run" and j[1].policy == "law" else 0.5))
+    return todo
+
+
+def evaluate(duration: float, workers: int, out: Path, seas: str = "held-out", cases=CASES,
+             mismatch_all: bool = True, bounds: str = "plants", overrides=(), command: str = "",
+             progress=print) -> dict:
+    problems = check_disjoint(tuning_seas() + [Sea(*s) for s in EARLIER_TUNING], held_out_seas())
+    if problems:
+        raise RuntimeError(f"tuning and held-out seas overlap: {'; '.join(problems)}")
+    t0 = time.perf_counter()
+    todo = plan(duration, seas, cases, mismatch_all, bounds, overrides)
     results = []
     with ProcessPoolExecutor(max_workers=workers) as pool:
         for i, r in enumerate(pool.map(_job, todo, chunksize=1)):
@@ -656,8 +664,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--seas", choices=("held-out", "tuning"), default="held-out",
                    help="the held-out grid (default) or the tuning seas")
     p.add_argument("--cases", default="all", help="comma-separated case names, 'all' (default) or 'nominal'")
-    p.add_argument("--mismatch-seas", choices=("subgrid", "all"), default="subgrid",
-                   help="mismatch cases on the 3 × 3 sub-grid (default) or all 25 held-out seas")
+    p.add_argument("--mismatch-seas", choices=("subgrid", "all"), default="all",
+                   help="mismatch cases on all 25 held-out seas (default) or the 3 × 3 sub-grid (a quick check)")
     p.add_argument("--bounds", choices=("plants", "nominal", "all", "none"), default="plants",
                    help="piecewise bound for the nominal and the c_g/Jp plants (default), nominal only, all, none")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
