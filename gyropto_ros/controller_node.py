@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import gc
 import math
+import time
 from concurrent.futures import ThreadPoolExecutor
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
@@ -236,7 +237,11 @@ class ControllerNode(LifecycleNode):
             model = build_plant(name, dof=4).model
         except (OSError, ValueError) as e:  # a ConfigError names the file and the key already
             raise ConfigError(f"plan_device_file = {name!r}{self.where}: {e}") from e
+        t0 = time.perf_counter()
         compile_kernels(model)
+        self.get_logger().info(f"predictive mode: the model of {name}, its kernels ready in "
+                               f"{time.perf_counter() - t0:.1f} s (compiled the first time on a machine, "
+                               "then loaded from numba's cache)")
         return model
 
     # -- callbacks -----------------------------------------------------------------------------------

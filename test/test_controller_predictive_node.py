@@ -33,7 +33,9 @@ def test_with_a_wave_preview_the_predictive_mode_chooses_from_the_candidates(con
     waves = rig.node.create_publisher(PointStamped, contract.WAVE_ELEVATION,
                                       contract.publisher_qos(contract.WAVE_ELEVATION))
     try:
-        assert rig.wait_connected() and rig.spin(10.0, lambda: waves.get_subscription_count() > 0)
+        # the node compiles the mode's kernels before it configures (≈ 10 s on a cold numba cache, as in a fresh
+        # clone; longer under load), so its topics come that much later than its name in the graph
+        assert rig.wait_connected(60.0) and rig.spin(10.0, lambda: waves.get_subscription_count() > 0)
         for i in range(int(12.0 / 0.02) + 1):  # 12 s of a harmonic sea
             msg = PointStamped()
             set_stamp(msg.header.stamp, nanoseconds(0.02 * i))
