@@ -1,7 +1,7 @@
 """How much of the predictive mode's loss in a float-inertia mismatch is its model's float: the law's batch runs
 of a float-inertia case on the held-out seas twice, once as the protocol runs them (the mode's model is the
 configured device) and once with the mode's model given the simulated device's float (an oracle: nothing on a
-rig would know it), beside the case's fixed c_c runs.
+rig would know it), each judged by ``evaluate.summarize`` against the case's fixed c_c runs.
 
     python scripts/plan_model_probe.py [--case "float inertia -20 %"] [--duration 120] [--workers 2]
 
@@ -12,36 +12,17 @@ from __future__ import annotations
 
 import argparse
 import json
-import multiprocessing
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-
-import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from gyropto_ros.jobs import evaluate  # noqa: E402
 
-_configured_plant = evaluate.assemble
-
-
-def _job(item):
-    run, oracle = item
-    asked = []
-
-    def simulated_plant(plant=()):
-        asked.append(not plant)
-        return _configured_plant(plant or run.case.plant)
-
-    if oracle:  # the mode's model (``_law`` builds it from ``assemble(())``) becomes the simulated device
-        evaluate.assemble = simulated_plant
-    try:
-        result = evaluate.run_policy(run)
-    finally:
-        evaluate.assemble = _configured_plant
-    if oracle and not any(asked):
-        raise RuntimeError("the law's run did not ask for the configured plant: the oracle replaced nothing")
-    return oracle, result
+# the targets without a bound (the probe runs none: the case's bound is the protocol's, docs/control.md §5)
+TARGETS = ("not_dominated_on_aggregate", "beats_best_fixed_by_0.05", "dominated_in_few_seas")
+MODELS = {"the configured float (as run)": False, "the simulated float (oracle)": True}
 
 
 def main(argv=None) -> int:
@@ -52,26 +33,24 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     case = {c.name: c for c in evaluate.CASES}[args.case]
     seas = evaluate.held_out_seas()
-    items = [(evaluate.Run(s, case, "law", duration=args.duration), oracle) for oracle in (False, True) for s in seas]
-    items += [(evaluate.Run(s, case, "fixed", cc, duration=args.duration), False)
-              for s in seas for cc in evaluate.FIXED_SWEEP]
-    with multiprocessing.get_context("fork").Pool(args.workers) as pool:
+    laws = [evaluate.Run(s, case, "law", duration=args.duration, plan_plant=case.plant if oracle else ())
+            for oracle in MODELS.values() for s in seas]
+    fixed = [evaluate.Run(s, case, "fixed", cc, duration=args.duration) for s in seas for cc in evaluate.FIXED_SWEEP]
+    with ProcessPoolExecutor(max_workers=args.workers) as pool:
         done = []
-        for k, r in enumerate(pool.imap(_job, items)):
+        for k, r in enumerate(pool.map(evaluate.run_policy, laws + fixed, chunksize=1)):
             done.append(r)
             if (k + 1) % 25 == 0:
-                print(f"[plan_model_probe] {k + 1}/{len(items)} runs", file=sys.stderr)
-    fixed = [r for _, r in done if r["policy"].startswith("fixed")]
+                print(f"[plan_model_probe] {k + 1}/{len(laws) + len(fixed)} runs", file=sys.stderr)
+    law_results, fixed_results = done[:len(laws)], done[len(laws):]
     rows = []
-    for oracle in (False, True):
-        law = {r["sea"]: r for o, r in done if o == oracle and r["policy"] == "law"}
-        dominated = [s for s, r in law.items()
-                     if any(evaluate.dominates(f, r) for f in fixed if f["sea"] == s)]
-        rows.append({"model": "the simulated float (oracle)" if oracle else "the configured float (as run)",
-                     "retention": float(np.mean([r["retention"] for r in law.values()])),
-                     "net_power": float(np.mean([r["net_power"] for r in law.values()])),
-                     "mean_cc": float(np.mean([r["mean_cc"] for r in law.values()])),
-                     "dominated": len(dominated), "dominated_in": dominated, "seas": len(law)})
+    for i, model in enumerate(MODELS):
+        results = [{**r, "case": model} for r in law_results[i * len(seas):(i + 1) * len(seas)] + fixed_results]
+        s = evaluate.summarize(results)[model]
+        law = s["table"]["law"]
+        rows.append({"model": model, "retention": law["retention"], "net_power": law["net_power"],
+                     "mean_cc": law["mean_cc"], "dominated": len(s["dominated_in"]), "dominated_in": s["dominated_in"],
+                     "seas": len(s["seas"]), "targets": {k: s["targets"][k] for k in TARGETS}})
     print(f"| {args.case}: the mode's model | retention | net W | mean c_c | dominated in |")
     print("|---|---|---|---|---|")
     for r in rows:

@@ -153,3 +153,15 @@ def test_the_sync_first_bound_keeps_the_band_at_least_as_well_and_reruns_to_its_
     assert sync["retention"] >= energy["retention"] - 0.05 and sync["net_power"] <= energy["net_power"] + 1e-9
     again = run_policy(Run(sea, CASES[0], "sync schedule", schedule=tuple(sync["schedule"]), duration=60.0))
     assert again["net_power"] == pytest.approx(sync["net_power"])
+
+
+def test_a_run_s_plan_plant_reaches_the_predictive_mode_s_model_only():
+    """``Run.plan_plant`` changes the mode's model (the probes' oracle), not the simulated device: with the float's
+    inertia of the model changed the choices, hence the law's run, differ; the fixed runs never see it."""
+    sea, case = Sea(0.5, 2.05, 313), CASES[0]
+    runs = [run_policy(Run(sea, case, "law", duration=30.0, plan_plant=plant))
+            for plant in ((), (("inertia_float_lever", 0.5),))]
+    assert runs[0]["mean_cc"] != pytest.approx(runs[1]["mean_cc"], rel=1e-6)
+    fixed = [{k: v for k, v in run_policy(Run(sea, case, "fixed", 0.01, duration=30.0, plan_plant=plant)).items()
+              if k != "seconds"} for plant in ((), (("inertia_float_lever", 0.5),))]
+    assert fixed[0] == fixed[1]

@@ -160,6 +160,7 @@ class Run:
     schedule: tuple = ()  # the applied c_c per SEGMENT (the schedules)
     duration: float = 120.0
     overrides: tuple = ()  # (key, value) pairs on the controller configuration (tuning)
+    plan_plant: tuple = ()  # factors on the predictive mode's model of the device (probes only; the protocol: none)
 
     @property
     def label(self) -> str:
@@ -204,7 +205,7 @@ def _law(run: Run, sim, period: float, spectrum=None):
     predictive = config.law_plan_every > 0.0 and spectrum is not None
     if predictive and config.law_plan_peak_frequency == 0.0:  # the programmed sea's ω0, as a flume's operator knows it
         config = config.replace(law_plan_peak_frequency=float(spectrum.peak_frequency))
-    core = Controller(config, plan_model=assemble(())[0].model if predictive else None)
+    core = Controller(config, plan_model=assemble(run.plan_plant)[0].model if predictive else None)
     wave_period = sim.wave_sample_period
     wave = {"next": 0}  # grid index of the next elevation sample to give
     if predictive:
