@@ -36,8 +36,10 @@
     law_margin_exponent: 2.0         # nominal also scales as (lock margin / reference) ** exponent (0 = off)
     law_tilt_time: 10.0              # [s] time constant of the float-tilt statistics
     law_identify_window: 2.0         # [s] online identification of Jp and c_g for the lock margin; 0 = off
-    law_identify_memory: 120.0       # [s] its forgetting time constant
-    law_identify_min_time: 20.0      # [s] of data before the identified Jp/c_g is used
+    law_identify_memory: 120.0       # [s] its forgetting time constant (and the float inertia's, below)
+    law_identify_min_time: 20.0      # [s] of data before the identified Jp/c_g (and float inertia) is used
+    law_identify_float_window: 1.0   # [s] online identification of the float's inertia for the predictive mode's
+                                     #     model (needs the wave preview); 0 = off (the device file's float)
     law_plan_every: 4.0              # [s] predictive mode (needs wave/elevation ≥ horizon + 2.1 s ahead): a choice of
                                      #     c_c this often; 0 = off. 4 s with the horizon below: docs/control.md §2
     law_plan_horizon: 16.0           # [s] how far ahead the device model runs per candidate c_c

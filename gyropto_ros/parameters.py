@@ -176,10 +176,15 @@ CONTROLLER = (
     Param("law_identify_window", "window of the online identification of Jp and c_g from the encoders (the "
           "flywheel's equation integrated over it); the lock margin then uses the identified Jp/c_g; 0: off (the "
           "configured inertia_flywheel_polar and generator_cg)", "s", ge=0, le=60, dynamic=True),
-    Param("law_identify_memory", "forgetting time constant of the identification's least squares", "s", gt=0,
+    Param("law_identify_memory", "forgetting time constant of the identifications' least squares (Jp and c_g; "
+          "the float's inertia)", "s", gt=0,
           dynamic=True),
     Param("law_identify_min_time", "windows' length behind the identification before its Jp/c_g is used (and "
-          "only within 1/2–2 × the configured ratio)", "s", ge=0, dynamic=True),
+          "only within 1/2–2 × the configured ratio); the same for the float's inertia", "s", ge=0, dynamic=True),
+    Param("law_identify_float_window", "window of the online identification of the float's inertia J1 from the "
+          "encoders and the wave preview (the float's equations integrated over it, the model's hydrodynamics); "
+          "the predictive mode's model then uses it (within 1/2–2 × the device file's); 0: off (the device "
+          "file's float)", "s", ge=0, le=60, dynamic=True),
     Param("law_plan_every", "predictive mode: a new choice of c_c this often, from the device model run "
           "law_plan_horizon ahead on the wave preview (wave/elevation); 0: off (the law alone)", "s", ge=0, le=60,
           dynamic=True),

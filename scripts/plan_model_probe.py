@@ -1,7 +1,11 @@
 """How much of the predictive mode's loss in a float-inertia mismatch is its model's float: the law's batch runs
-of a float-inertia case on the held-out seas twice, once as the protocol runs them (the mode's model is the
-configured device) and once with the mode's model given the simulated device's float (an oracle: nothing on a
-rig would know it), each judged by ``evaluate.summarize`` against the case's fixed c_c runs.
+of a float-inertia case on the held-out seas three times, each judged by ``evaluate.summarize`` against the
+case's fixed c_c runs:
+
+- the mode's model has the configured device's float, not identified (``law_identify_float_window`` 0);
+- as the protocol runs them: the configured float to start with, then the one identified online;
+- the mode's model given the simulated device's float, not identified (an oracle: nothing on a rig would know
+  it).
 
     python scripts/plan_model_probe.py [--case "float inertia -20 %"] [--duration 120] [--workers 2]
 
@@ -22,7 +26,12 @@ from gyropto_ros.jobs import evaluate  # noqa: E402
 
 # the targets without a bound (the probe runs none: the case's bound is the protocol's, docs/control.md §5)
 TARGETS = ("not_dominated_on_aggregate", "beats_best_fixed_by_0.05", "dominated_in_few_seas")
-MODELS = {"the configured float (as run)": False, "the simulated float (oracle)": True}
+NOT_IDENTIFIED = (("law_identify_float_window", 0.0),)
+MODELS = {  # the law's runs: (the mode's model given the simulated float, controller overrides)
+    "the configured float, not identified": (False, NOT_IDENTIFIED),
+    "the configured float, identified online (as run)": (False, ()),
+    "the simulated float, not identified (oracle)": (True, NOT_IDENTIFIED),
+}
 
 
 def main(argv=None) -> int:
@@ -33,8 +42,9 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     case = {c.name: c for c in evaluate.CASES}[args.case]
     seas = evaluate.held_out_seas()
-    laws = [evaluate.Run(s, case, "law", duration=args.duration, plan_plant=case.plant if oracle else ())
-            for oracle in MODELS.values() for s in seas]
+    laws = [evaluate.Run(s, case, "law", duration=args.duration, overrides=overrides,
+                         plan_plant=case.plant if oracle else ())
+            for oracle, overrides in MODELS.values() for s in seas]
     fixed = [evaluate.Run(s, case, "fixed", cc, duration=args.duration) for s in seas for cc in evaluate.FIXED_SWEEP]
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         done = []

@@ -49,8 +49,9 @@ class ControllerConfig:
     law_margin_exponent: float  # nominal also scales as (margin / law_margin_reference) ** exponent
     law_tilt_time: float  # [s] time constant of the float-tilt statistics
     law_identify_window: float  # [s] window of the online (Jp, c_g) identification; 0: off (the margin uses Jp, c_g)
-    law_identify_memory: float  # [s] forgetting time constant of the identification
-    law_identify_min_time: float  # [s] of windows before the identified Jp/c_g is used
+    law_identify_memory: float  # [s] forgetting time constant of the identifications
+    law_identify_min_time: float  # [s] of windows before the identified Jp/c_g (and J1) is used
+    law_identify_float_window: float  # [s] window of the float inertia's identification (predictive mode); 0: off
     law_plan_every: float  # [s] predictive mode: a choice this often; 0: off
     law_plan_horizon: float  # [s] how far ahead the model runs
     law_plan_slack: float  # in-band share a candidate may lose against the best one

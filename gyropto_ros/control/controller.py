@@ -211,7 +211,9 @@ class Controller:
                 held = target if planner.choice is None else self._clamp(planner.choice.coupling_cc)
                 request = planner.request(stamp, self.command, held, self.law.plant(), c.law_plan_every,
                                           c.law_plan_horizon, c.law_plan_slack, c.coupling_cc_rate_max,
-                                          c.law_plan_delay, c.law_plan_peak_frequency)
+                                          c.law_plan_delay, c.law_plan_peak_frequency,
+                                          identify_float=(c.law_identify_float_window, c.law_identify_memory,
+                                                          c.law_identify_min_time))
                 if request is None:
                     planner.drop()  # no preview (or no state yet): the law's own target
                 else:
@@ -229,6 +231,7 @@ class Controller:
         if choice is None:
             return target
         terms["plan_omega0"] = choice.omega0
+        terms["plan_float_inertia"] = choice.plant[2]
         return self._clamp(choice.coupling_cc)
 
     def _clamp(self, cc: float) -> float:

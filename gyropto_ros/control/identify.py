@@ -29,6 +29,7 @@ from gyropto_ros.control.health import wrap_angle
 
 HALF_SPAN = 2  # samples each side of a central difference
 MAX_GAP = 0.05  # [s] a longer gap between samples restarts the stream (an angle could have wrapped unseen)
+IDENTIFIED_RANGE = (0.5, 2.0)  # an identified value (Jp/c_g, J1) is used only within this factor of the configured
 MIN_INDEPENDENCE = 1e-3  # 1 − ρ² of the two regressors below this: the rows do not separate Jp from c_g
 
 

@@ -37,9 +37,8 @@ from dataclasses import dataclass, field
 
 from gyropto_ros.control.config import ControllerConfig
 from gyropto_ros.control.estimator import Estimate
-from gyropto_ros.control.identify import PlantIdentifier
+from gyropto_ros.control.identify import IDENTIFIED_RANGE, PlantIdentifier
 
-IDENTIFIED_RANGE = (0.5, 2.0)  # an identified Jp/c_g is used only within this factor of the configured one
 
 
 @dataclass

@@ -18,7 +18,9 @@ What it knows, all from the topic contract:
   response's windows, ``ElevationExcitation``). ω0 is ``law_plan_peak_frequency``, or when 0 the peak of the
   smoothed periodogram of the samples held (``peak_frequency``).
 - **Plant**: the model of the device file the controller is given, with Jp and c_g identified online
-  (``identify.py``) once the law uses them, else the controller's configured Jp and c_g.
+  (``identify.py``) once the law uses them, else the controller's configured Jp and c_g; and with the float's
+  inertia J1 identified online from the encoders and the preview (``identify_float.py``) when that is on, else
+  the model's own.
 
 Without a preview that covers the horizon (no wave stream, a gap, a short preview) no choice is made, and the
 law's own command stands: the mode degrades to the law.
@@ -32,6 +34,7 @@ from concurrent.futures import TimeoutError as FutureTimeout
 
 import numpy as np
 
+from gyropto_ros.control.identify_float import FloatIdentifier
 from gyropto_ros.metrics import SYNC_TOLERANCE, SYNC_WINDOW, sync_mask
 from gyropto_ros.model.dynamics import GyroptoModel
 from gyropto_ros.model.excitation import ElevationExcitation
@@ -52,11 +55,12 @@ WAIT_LIMIT = 2.0  # [s] of wall time a measurement waits at most for a late choi
 
 
 @njit(cache=True)
-def _catch_up(log, unwrapped, ring, start, stop, carry, x, A, A2, A3, B, step_cache, phi, gamma):
+def _catch_up(log, unwrapped, ring, outputs, start, stop, carry, x, A, A2, A3, B, C, step_cache, phi, gamma):
     """Fold the logged samples ``start`` … ``stop`` − 1 (row k % len(log): stamp [s], five angles [rad]) into
     the observer's state: each sample's angles unwrapped (into ``unwrapped``), its interval's mean ring speed
     [rad/s] (into ``ring``; NaN where the sample starts a segment), and the radiation states ``x`` stepped
-    through the interval with its mean float rates. ``carry``: [samples before ``start`` (0 or 1), the last
+    through the interval with its mean float rates, their moments C·x [N m] (pitch, yaw; ``C`` (2, n)) at the
+    sample into ``outputs``. ``carry``: [samples before ``start`` (0 or 1), the last
     stamp, its raw angles (5), its unwrapped angles (5), the last interval's mean rates (5)], updated in place.
 
     A sample starts a segment (the angles re-seeded unwrapped) when it is the first, or when its stamp is not
@@ -87,28 +91,39 @@ def _catch_up(log, unwrapped, ring, start, stop, carry, x, A, A2, A3, B, step_ca
         ring[row] = np.nan if segment else carry[14]
         dt = min(gap, MAX_GAP) if has_last else 0.0
         carry[0], carry[1] = 1.0, stamp
-        if dt <= 0.0:
-            continue
-        if abs(dt - step_cache[0]) > 1e-9 * dt:  # (stamps n·T differ from T in their last bits)
+        if dt > 0.0:
+            _radiation_step(x, tmp, dt, carry[12], carry[13], A, A2, A3, B, step_cache, phi, gamma)
+        for c in range(2):
+            acc = 0.0
             for i in range(n):
+                acc += C[c, i] * x[i]
+            outputs[row, c] = acc
+
+
+@njit(cache=True)
+def _radiation_step(x, tmp, dt, r1, r3, A, A2, A3, B, step_cache, phi, gamma):
+    """x ← Φ x + Γ (r1, r3) over a step of ``dt`` [s], Φ and Γ made again when dt is not ``step_cache[0]``'s
+    (``_catch_up``; ``tmp``: scratch of x's size)."""
+    n = x.shape[0]
+    if abs(dt - step_cache[0]) > 1e-9 * dt:  # (stamps n·T differ from T in their last bits)
+        for i in range(n):
+            for j in range(n):
+                eye = 1.0 if i == j else 0.0
+                phi[i, j] = eye + dt * A[i, j] + 0.5 * dt * dt * A2[i, j] + dt ** 3 / 6.0 * A3[i, j]
+            for c in range(2):
+                acc = 0.0
                 for j in range(n):
                     eye = 1.0 if i == j else 0.0
-                    phi[i, j] = eye + dt * A[i, j] + 0.5 * dt * dt * A2[i, j] + dt ** 3 / 6.0 * A3[i, j]
-                for c in range(2):
-                    acc = 0.0
-                    for j in range(n):
-                        eye = 1.0 if i == j else 0.0
-                        acc += (dt * eye + 0.5 * dt * dt * A[i, j] + dt ** 3 / 6.0 * A2[i, j]) * B[j, c]
-                    gamma[i, c] = acc
-            step_cache[0] = dt
-        r1, r3 = carry[12], carry[13]
-        for i in range(n):
-            acc = gamma[i, 0] * r1 + gamma[i, 1] * r3
-            for j in range(n):
-                acc += phi[i, j] * x[j]
-            tmp[i] = acc
-        for i in range(n):
-            x[i] = tmp[i]
+                    acc += (dt * eye + 0.5 * dt * dt * A[i, j] + dt ** 3 / 6.0 * A2[i, j]) * B[j, c]
+                gamma[i, c] = acc
+        step_cache[0] = dt
+    for i in range(n):
+        acc = gamma[i, 0] * r1 + gamma[i, 1] * r3
+        for j in range(n):
+            acc += phi[i, j] * x[j]
+        tmp[i] = acc
+    for i in range(n):
+        x[i] = tmp[i]
 
 
 def compile_kernels(model) -> None:
@@ -164,17 +179,23 @@ class StateObserver:
         A, B = np.zeros((n, n)), np.zeros((n, 2))
         A[:rp.n, :rp.n], A[rp.n:, rp.n:] = rp.A, ry.A
         B[:rp.n, 0], B[rp.n:, 1] = rp.B, ry.B
+        C = np.zeros((2, n))
+        C[0, :rp.n], C[1, rp.n:] = rp.C, ry.C
         self.radiation = (A, B)
+        self.radiation_output = C
         self.powers = (A @ A, A @ A @ A)  # A², A³ of the steps' Taylor terms
         self.step_cache = np.zeros(1)  # [dt of Φ, Γ]
         self.phi, self.gamma = np.eye(n), np.zeros((n, 2))
         self.log = np.zeros((LOG, 6))  # sample k in row k % LOG: stamp [s], five angles [rad] as measured
         self.unwrapped = np.zeros((LOG, 5))  # [rad], rows of the samples folded in
         self.ring = np.zeros(LOG)  # the mean ring speed over each sample's interval [rad/s]; NaN: none
+        self.outputs = np.zeros((LOG, 2))  # the radiation states' moments C·x at each sample (pitch, yaw) [N m]
+        self.resets = -1  # how often the log was started again (sample numbers count from each start)
         self.carry = np.zeros(17)  # ``_catch_up``'s
         self.reset()
 
     def reset(self) -> None:
+        self.resets += 1
         self.written = 0  # samples logged since the reset
         self.folded = 0  # of them, folded into the state (``_catch_up``)
         self.segment = 0  # the sample that started the present segment (the fit's samples are from there on)
@@ -219,13 +240,28 @@ class StateObserver:
     def _catch_up(self) -> None:
         if self.folded < self.written:
             (A, B), (A2, A3) = self.radiation, self.powers
-            _catch_up(self.log, self.unwrapped, self.ring, self.folded, self.written, self.carry,
-                      self._radiation_state, A, A2, A3, B, self.step_cache, self.phi, self.gamma)
+            _catch_up(self.log, self.unwrapped, self.ring, self.outputs, self.folded, self.written, self.carry,
+                      self._radiation_state, A, A2, A3, B, self.radiation_output, self.step_cache, self.phi,
+                      self.gamma)
             self.folded = self.written
 
     def _rows(self, first: int) -> np.ndarray:
         """The log's rows of the samples ``first`` … newest (oldest first)."""
         return np.arange(first, self.written) % LOG
+
+    @property
+    def first_kept(self) -> int:
+        """The oldest sample of the present segment still in the log (samples are numbered from the reset)."""
+        return max(self.segment, self.written - LOG)
+
+    def samples(self, first: int, stop: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(stamps [s], unwrapped angles (n, 5) [rad], radiation moments C·x (n, 2) [N m]) of the samples
+        ``first`` … ``stop`` − 1, copies (``first_kept`` ≤ first ≤ stop ≤ ``written``)."""
+        if not self.first_kept <= first <= stop <= self.written:
+            raise ValueError(f"samples {first}..{stop - 1}: the log holds {self.first_kept}..{self.written - 1}")
+        self._catch_up()
+        rows = np.arange(first, stop) % LOG
+        return self.log[rows, 0], self.unwrapped[rows], self.outputs[rows]
 
     def ring_history(self, since: float) -> tuple[np.ndarray, np.ndarray]:
         """(stamps [s], mean ring speeds [rad/s]) of the samples logged after ``since`` [s] that have a ring
@@ -329,6 +365,7 @@ class Choice:
     shares: tuple[float, ...]
     energies: tuple[float, ...]
     omega0: float
+    plant: tuple[float, float, float] = (math.nan,) * 3  # (Jp [kg m²], c_g [N m s], J1 [kg m²]) of the model run
 
 
 @dataclasses.dataclass
@@ -341,7 +378,7 @@ class Request:
     command: float  # [N m s] the c_c commanded there
     held: float  # [N m s] the target in effect until the choice takes effect (the last choice, or the law's)
     delay: float  # [s] from ``stamp`` to the measurement at which the choice takes effect
-    plant: tuple[float, float]  # (Jp [kg m²], c_g [N m s])
+    plant: tuple[float, float, float]  # (Jp [kg m²], c_g [N m s], J1 [kg m²] the float's inertia)
     horizon: float  # [s]
     slack: float
     rate_max: float  # [N m s / s] the coupling driver's slew limit
@@ -393,6 +430,7 @@ class Planner:
         self.observer = StateObserver(model)
         self.preview = WavePreview()
         self.filter = ElevationExcitation(model.hydro, self.preview.sample_period)
+        self.float = FloatIdentifier(model, 1.0, 120.0)  # window and memory set by each request that uses it
         self.next_choice: float | None = None
         self.choice: Choice | None = None
         self.pending: tuple[Request, object] | None = None  # (request, future) of the choice being evaluated
@@ -430,11 +468,17 @@ class Planner:
     def due(self, stamp: float) -> bool:
         return self.next_choice is None or stamp >= self.next_choice - 1e-9
 
-    def model_for(self, plant: tuple[float, float]):
-        """The device model with (Jp [kg m²], c_g [N m s]) = ``plant`` (the last few kept)."""
-        key = (round(plant[0], 6), round(plant[1], 9))
+    def model_for(self, plant: tuple):
+        """The device model with (Jp [kg m²], c_g [N m s]) = ``plant`` and, when it has a third entry, the float's
+        inertia J1 [kg m²] (its own part ``inertia_float_lever`` set so; to 0.01 kg m²) (the last few kept)."""
+        device = self.model.device
+        float_lever = device.inertia_float_lever
+        if len(plant) > 2 and plant[2] != device.inertia_float:
+            float_lever = round(plant[2] - (device.inertia_float - device.inertia_float_lever), 2)
+        key = (round(plant[0], 6), round(plant[1], 9), float_lever)
         if key not in self._models:
-            device = dataclasses.replace(self.model.device, inertia_flywheel_polar=plant[0], generator_cg=plant[1])
+            device = dataclasses.replace(device, inertia_flywheel_polar=plant[0], generator_cg=plant[1],
+                                         inertia_float_lever=float_lever)
             if len(self._models) > 8:
                 self._models.clear()
             self._models[key] = GyroptoModel(device, self.model.hydro, dof=4)
@@ -442,14 +486,24 @@ class Planner:
 
     def request(self, stamp: float, command: float, held: float, plant: tuple[float, float], every: float,
                 horizon: float, slack: float, rate_max: float, delay: float = 0.0, peak_frequency: float = 0.0,
-                candidates=CANDIDATES) -> Request | None:
+                candidates=CANDIDATES, identify_float: tuple[float, float, float] | None = None) -> Request | None:
         """What a choice at ``stamp`` [s] needs (``Request``), the next one due ``every`` s later; None when the
-        state estimate or the preview is not there (``can_choose``). Cheap: the fit and copies of the buffers."""
+        state estimate or the preview is not there (``can_choose``). ``identify_float``: (window [s], memory [s],
+        min time [s]) of the float's identification (``FloatIdentifier``: the samples since the last request go
+        in, and the model takes its J1), or None (or a window of 0): the model's own J1. Cheap: the fit, the
+        identification's new windows and copies of the buffers."""
         if not self.can_choose(stamp, horizon):
             return None
         self.next_choice = stamp + every
+        float_inertia = self.model.device.inertia_float
+        if identify_float is not None and identify_float[0] > 0.0:
+            window, memory, min_time = identify_float
+            self.float.configure(window, memory)
+            self.float.update(self.observer, self.preview, self.filter, plant[0])
+            float_inertia = self.float.inertia(min_time)
         return Request(float(stamp), self.observer.state(), float(command), float(held), float(delay),
-                       (float(plant[0]), float(plant[1])), float(horizon), float(slack), float(rate_max),
+                       (float(plant[0]), float(plant[1]), float(float_inertia)), float(horizon), float(slack),
+                       float(rate_max),
                        peak_frequency if peak_frequency > 0.0 else float("nan"),
                        None if peak_frequency > 0.0 else list(self.preview.eta),
                        self.observer.ring_history(stamp - SYNC_WINDOW),
@@ -535,7 +589,7 @@ class Planner:
             r.candidates, int(round(r.delay / period)), max(1, int(round(SLEW_STEP / period))),
             r.rate_max * SLEW_STEP, r.history, omega0)
         scored = list(zip(shares, energies, r.candidates, strict=True))
-        return Choice(r.stamp, float(pick(scored, slack=r.slack)), shares, energies, omega0)
+        return Choice(r.stamp, float(pick(scored, slack=r.slack)), shares, energies, omega0, r.plant)
 
 
 def score_candidates(model, excitation, elevation, stamp: float, x0, period: float, n_sub: int, periods: int,

@@ -129,7 +129,7 @@ class Mismatch:
     name: str
     generator_cg: float = 1.0  # × the device's c_g
     inertia_flywheel_polar: float = 1.0  # × the device's Jp
-    inertia_float_lever: float = 1.0  # × the float's own inertia about the joint (what no controller identifies)
+    inertia_float_lever: float = 1.0  # × the float's own inertia about the joint (the predictive mode identifies it)
     driver_gain: float = 1.0  # applied c_c = gain × command
     noise: float = 1.0  # × the encoders' angle-noise σ (quantisation included)
     jitter: float = 0.0  # sample instants moved by ±jitter × period (uniform)

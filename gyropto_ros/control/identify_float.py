@@ -1,0 +1,157 @@
+"""Online identification of the float's inertia J1 from the encoders and the wave preview, for the predictive
+mode's model of the device (docs/control.md §2, "The float identified").
+
+The float's equations of motion (docs/model.md; lever coordinates, u = φ̇1 sinψ + φ̇3 cosψ, G = J3 u + Jp ϑ̇
+the gyro's angular momentum along the spin axis, r = C·x + D·rate the radiation moments, M the excitation):
+
+    (J1 + A33∞) φ̈1 + d/dt[sinψ · G] = −K1 φ1 − r1 + M1
+    (J1 + A11∞) φ̈3 + d/dt[cosψ · G] = −K3 φ3 − r3 + M3
+
+integrated over a window [a, b]:
+
+    J1 · Δφ̇1 = −K1 ∫φ1 dt − ∫C·x dt − D Δφ1 + ∫M1 dt − A33∞ Δφ̇1 − Δ[sinψ · G]
+
+and the same about the vertical axis with cosψ: each window gives two rows of a least-squares fit of the one
+unknown J1, forgetting with time constant ``memory``. The rates at the window's ends are central differences
+over ``HALF_SPAN`` samples each side (as ``identify.PlantIdentifier``'s); the integrals are trapezoids over the
+samples. Everything else is the model's: K1, K3, the added masses and the radiation realisation (the
+hydrodynamics the controller is given), the radiation states the observer integrates from the float's rates
+(``predict.StateObserver``), the excitation of the wave preview by the model's impulse response
+(``ElevationExcitation``, on the preview's grid), and Jp (the one the law uses, identified or configured).
+
+So J1 identified is the float's inertia as the model's hydrodynamics see it: an error in K1 or in the
+excitation ends up in it, which on a rig makes it an effective inertia, right for the model's motion rather
+than the float's own. In the batch twin (the same hydrodynamics) it comes within 1–5 % of the simulated float
+(docs/control.md §2).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from gyropto_ros.control.identify import HALF_SPAN, IDENTIFIED_RANGE
+
+
+class FloatIdentifier:
+    """Least-squares J1 [kg m²] of the ``model``'s float from windows of ``window`` s, forgetting with time
+    constant ``memory`` s; ``update`` takes the samples an observer logged since the last call."""
+
+    def __init__(self, model, window: float, memory: float):
+        self.model, self.window, self.memory = model, float(window), float(memory)
+        hydro, device = model.hydro, model.device
+        self.stiffness = (float(hydro.stiffness_pitch), float(hydro.stiffness_yaw))
+        self.added = (float(hydro.added_mass_pitch), float(hydro.added_mass_yaw))
+        self.feedthrough = (model.rad_pitch.D, model.rad_yaw.D)
+        self.flywheel_diametral = float(device.inertia_flywheel_diametral)
+        self.configured = float(device.inertia_float)
+        self.xx = self.xy = 0.0  # the normal equation: Σ x², Σ x y
+        self.weight = 0.0  # [s] of windows behind it (forgotten alike)
+        self.start: int | None = None  # the observer's sample that opens the next window
+        self.epoch = None  # the observer's ``resets`` when ``start`` was set
+
+    def configure(self, window: float, memory: float) -> None:
+        self.window, self.memory = float(window), float(memory)
+
+    def estimate(self) -> float | None:
+        """J1 [kg m²] of the rows so far; None before any."""
+        return float(self.xy / self.xx) if self.xx > 0.0 else None
+
+    def inertia(self, min_time: float) -> float:
+        """J1 [kg m²] for the model: identified once ``min_time`` s of windows is behind it and within
+        ``IDENTIFIED_RANGE`` of the configured one, else the configured."""
+        found = self.estimate()
+        if self.weight < min_time or found is None:
+            return self.configured
+        ratio = found / self.configured
+        return found if IDENTIFIED_RANGE[0] <= ratio <= IDENTIFIED_RANGE[1] else self.configured
+
+    def update(self, observer, preview, excitation, flywheel_polar: float) -> int:
+        """Add the windows the ``observer``'s log (a ``StateObserver``) completes since the last call, where the
+        ``preview`` (a ``WavePreview``) gives their excitation through ``excitation`` (an ``ElevationExcitation``
+        on its grid); ``flywheel_polar``: the Jp [kg m²] of G. Returns the windows added."""
+        first = observer.first_kept + HALF_SPAN  # the first sample with a central rate
+        last = observer.written - 1 - HALF_SPAN  # the last
+        if self.epoch != observer.resets or self.start is None or self.start < first:
+            self.start, self.epoch = first, observer.resets
+        if last - self.start < 1 or preview.first is None:
+            return 0
+        lo = self.start - HALF_SPAN
+        stamps, angles, outputs = observer.samples(lo, last + HALF_SPAN + 1)
+        # the samples whose excitation the preview gives: M at grid sample n needs n − n_history … n + n_preview
+        dt = excitation.sample_period
+        held_from = (preview.first + excitation.n_history) * dt
+        held_to = (preview.first + len(preview.eta) - 1 - excitation.n_preview) * dt
+        usable = np.flatnonzero((stamps >= held_from) & (stamps <= held_to))
+        begin = max(self.start - lo, int(usable[0]) if usable.size else len(stamps))
+        end = min(last - lo, int(usable[-1]) if usable.size else -1)
+        if end - begin < 1:
+            return 0
+        ends = self._window_ends(stamps, begin, end)
+        if not ends:
+            self.start = lo + begin
+            return 0
+        bounds = np.array([begin] + ends)  # the windows' ends: [bounds[i], bounds[i + 1]]
+        t = stamps[bounds]
+        excitation_integral = self._excitation_integrals(preview, excitation, t)
+        rates = self._rates(stamps, angles)[bounds - HALF_SPAN]
+        spans = np.diff(stamps)
+        psi = angles[bounds, 2]
+        u = rates[:, 0] * np.sin(psi) + rates[:, 1] * np.cos(psi)
+        momentum = (flywheel_polar - self.flywheel_diametral) * u + flywheel_polar * rates[:, 4]  # G
+        xs, ys = [], []
+        for axis, lever in ((0, np.sin), (1, np.cos)):
+            dx = np.diff(rates[:, axis])
+            moment = (-self.stiffness[axis] * np.diff(_cumulative(angles[:, axis], spans)[bounds])
+                      - np.diff(_cumulative(outputs[:, axis], spans)[bounds])
+                      - self.feedthrough[axis] * np.diff(angles[bounds, axis]) + excitation_integral[axis])
+            xs.append(dx)
+            ys.append(moment - self.added[axis] * dx - np.diff(lever(psi) * momentum))
+        for k, length in enumerate(np.diff(t)):
+            forget = math.exp(-length / self.memory)
+            self.xx = forget * self.xx + float(xs[0][k] ** 2 + xs[1][k] ** 2)
+            self.xy = forget * self.xy + float(xs[0][k] * ys[0][k] + xs[1][k] * ys[1][k])
+            self.weight = forget * self.weight + float(length)
+        self.start = lo + ends[-1]
+        return len(ends)
+
+    @staticmethod
+    def _excitation_integrals(preview, excitation, t) -> np.ndarray:
+        """(2, len(t) − 1): ∫ M1, ∫ M3 [N m s] over [t[i], t[i + 1]], M the moments at the preview's grid samples
+        (the impulse response's taps on them) joined by straight lines."""
+        dt = excitation.sample_period
+        n0, n1 = int(math.floor(t[0] / dt)), int(math.ceil(t[-1] / dt))
+        lo = n0 - excitation.n_history - preview.first
+        eta = np.asarray(preview.eta[lo:n1 + excitation.n_preview + 1 - preview.first])
+        out = np.empty((2, len(t) - 1))
+        for c in range(2):
+            m = np.correlate(eta, excitation.taps[c], mode="valid")  # at samples n0 … n1
+            area = np.concatenate(([0.0], np.cumsum(0.5 * (m[1:] + m[:-1]) * dt)))  # ∫ from sample n0
+            k = np.minimum(np.floor(t / dt + 1e-9).astype(int) - n0, len(m) - 2)
+            x = t - (n0 + k) * dt
+            slope = (m[k + 1] - m[k]) / dt
+            out[c] = np.diff(area[k] + m[k] * x + 0.5 * slope * x * x)
+        return out
+
+    def _window_ends(self, stamps, begin: int, end: int) -> list[int]:
+        """The samples that close the windows from ``begin`` on, each the first ``window`` s after the last,
+        up to ``end``."""
+        ends, a = [], begin
+        while True:
+            b = int(np.searchsorted(stamps, stamps[a] + self.window - 1e-9, side="left"))
+            if b > end:
+                return ends
+            ends.append(b)
+            a = b
+
+    @staticmethod
+    def _rates(stamps, angles) -> np.ndarray:
+        """Central-difference rates [rad/s] of the five angles over ``HALF_SPAN`` samples each side."""
+        k = 2 * HALF_SPAN
+        return (angles[k:] - angles[:-k]) / (stamps[k:] - stamps[:-k])[:, None]
+
+
+def _cumulative(values, spans) -> np.ndarray:
+    """The trapezoid ∫ of ``values`` from the first sample to each (``spans``: the samples' intervals [s])."""
+    return np.concatenate(([0.0], np.cumsum(0.5 * (values[1:] + values[:-1]) * spans)))
