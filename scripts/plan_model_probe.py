@@ -5,9 +5,12 @@ case's fixed c_c runs:
 - the mode's model has the configured device's float, not identified (``law_identify_float_window`` 0);
 - as the protocol runs them: the configured float to start with, then the one identified online;
 - the mode's model given the simulated device's float, not identified (an oracle: nothing on a rig would know
-  it).
+  it);
+- with ``--perturb F [F ...]``, also the configured float × F each, not identified: how much the verdict moves
+  with a small error of the model's float alone.
 
-    python scripts/plan_model_probe.py [--case "float inertia -20 %"] [--duration 120] [--workers 2]
+    python scripts/plan_model_probe.py [--case "float inertia -20 %"] [--perturb 0.99 1.01] [--duration 120] \
+        [--workers 2]
 
 Prints a table (law's retention / net power, seas dominated by a fixed c_c) and one JSON line.
 """
@@ -39,12 +42,16 @@ def main(argv=None) -> int:
     p.add_argument("--case", default="float inertia -20 %")
     p.add_argument("--duration", type=float, default=120.0)
     p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--perturb", type=float, nargs="*", default=[], metavar="F",
+                   help="also the configured float's own inertia × F in the mode's model, not identified")
     args = p.parse_args(argv)
     case = {c.name: c for c in evaluate.CASES}[args.case]
     seas = evaluate.held_out_seas()
-    laws = [evaluate.Run(s, case, "law", duration=args.duration, overrides=overrides,
-                         plan_plant=case.plant if oracle else ())
-            for oracle, overrides in MODELS.values() for s in seas]
+    models = {name: (case.plant if oracle else (), overrides) for name, (oracle, overrides) in MODELS.items()}
+    for f in args.perturb:
+        models[f"the configured float x {f:g}, not identified"] = ((("inertia_float_lever", f),), NOT_IDENTIFIED)
+    laws = [evaluate.Run(s, case, "law", duration=args.duration, overrides=overrides, plan_plant=plan_plant)
+            for plan_plant, overrides in models.values() for s in seas]
     fixed = [evaluate.Run(s, case, "fixed", cc, duration=args.duration) for s in seas for cc in evaluate.FIXED_SWEEP]
     with ProcessPoolExecutor(max_workers=args.workers) as pool:
         done = []
@@ -54,7 +61,7 @@ def main(argv=None) -> int:
                 print(f"[plan_model_probe] {k + 1}/{len(laws) + len(fixed)} runs", file=sys.stderr)
     law_results, fixed_results = done[:len(laws)], done[len(laws):]
     rows = []
-    for i, model in enumerate(MODELS):
+    for i, model in enumerate(models):
         results = [{**r, "case": model} for r in law_results[i * len(seas):(i + 1) * len(seas)] + fixed_results]
         s = evaluate.summarize(results)[model]
         law = s["table"]["law"]
