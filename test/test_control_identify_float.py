@@ -100,3 +100,21 @@ def test_a_window_never_spans_a_restart_of_the_observer():
         observer.observe(t[k], measured(simulated.model, states[k]))
     assert ident.update(observer, planner.preview, planner.filter, 0.1) >= 1
     assert ident.start >= 200  # the windows start after the restart: its samples count from 0
+
+
+def test_the_excitation_integral_takes_a_window_that_starts_and_ends_on_the_preview_s_edges():
+    """A window whose first stamp is the first the preview covers, and whose stamp divides by the grid's period to
+    just below its index, still finds its samples in the preview; the last one likewise at the far edge."""
+    from gyropto_ros.control.identify_float import FloatIdentifier
+    from gyropto_ros.control.predict import WavePreview
+
+    excitation = Planner(evaluate.assemble(())[0].model).filter
+    dt, spectrum = excitation.sample_period, lighter_float_run()[1]
+    below = next(n for n in range(1000, 5000) if (n * dt) / dt < n)  # n·dt / dt just below n
+    above = next(n for n in range(below + 100, 9000) if (n * dt) / dt > n)
+    preview = WavePreview(dt)
+    for n in range(below - excitation.n_history, above + excitation.n_preview + 1):  # covers below … above exactly
+        assert preview.add(n * dt, float(spectrum.elevation(np.array([n * dt]))[0]))
+    for first, last in ((below * dt, below * dt + 1.0), (above * dt - 1.0, above * dt)):
+        m = FloatIdentifier._excitation_integrals(preview, excitation, np.array([first, last]))
+        assert m.shape == (2, 1) and np.all(np.isfinite(m)) and np.all(m != 0.0)

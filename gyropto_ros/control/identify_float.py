@@ -121,14 +121,15 @@ class FloatIdentifier:
         """(2, len(t) − 1): ∫ M1, ∫ M3 [N m s] over [t[i], t[i + 1]], M the moments at the preview's grid samples
         (the impulse response's taps on them) joined by straight lines."""
         dt = excitation.sample_period
-        n0, n1 = int(math.floor(t[0] / dt)), int(math.ceil(t[-1] / dt))
+        # (a stamp on the grid may divide to just below or above its index: within 1e-9 it is on it)
+        n0, n1 = int(math.floor(t[0] / dt + 1e-9)), int(math.ceil(t[-1] / dt - 1e-9))
         lo = n0 - excitation.n_history - preview.first
         eta = np.asarray(preview.eta[lo:n1 + excitation.n_preview + 1 - preview.first])
         out = np.empty((2, len(t) - 1))
         for c in range(2):
             m = np.correlate(eta, excitation.taps[c], mode="valid")  # at samples n0 … n1
             area = np.concatenate(([0.0], np.cumsum(0.5 * (m[1:] + m[:-1]) * dt)))  # ∫ from sample n0
-            k = np.minimum(np.floor(t / dt + 1e-9).astype(int) - n0, len(m) - 2)
+            k = np.clip(np.floor(t / dt + 1e-9).astype(int) - n0, 0, len(m) - 2)
             x = t - (n0 + k) * dt
             slope = (m[k + 1] - m[k]) / dt
             out[c] = np.diff(area[k] + m[k] * x + 0.5 * slope * x * x)
