@@ -118,3 +118,22 @@ def test_the_excitation_integral_takes_a_window_that_starts_and_ends_on_the_prev
     for first, last in ((below * dt, below * dt + 1.0), (above * dt - 1.0, above * dt)):
         m = FloatIdentifier._excitation_integrals(preview, excitation, np.array([first, last]))
         assert m.shape == (2, 1) and np.all(np.isfinite(m)) and np.all(m != 0.0)
+
+
+def test_an_identification_that_raises_leaves_the_choice_and_is_counted(monkeypatch):
+    from gyropto_ros.control.identify_float import FloatIdentifier
+
+    planner, _, _ = fed_planner(until=30.0)
+    found = planner.float.inertia(20.0)
+
+    def broken(self, *args):
+        raise FloatingPointError("a row of NaNs")
+
+    monkeypatch.setattr(FloatIdentifier, "update", broken)
+    simulated, spectrum, t, states = lighter_float_run()
+    k = int(30.0 / PERIOD)
+    planner.observe(t[k], measured(simulated.model, states[k]))
+    request = planner.request(t[k], 0.01, 0.01, (0.1, 8e-4), 4.0, 8.0, 0.3, 0.1, identify_float=(1.0, 120.0, 20.0))
+    assert request is not None and request.plant[2] == found  # the rows before stand
+    assert planner.float_failures == 1 and "FloatingPointError: a row of NaNs" in planner.last_float_failure
+    assert planner.float.start is None

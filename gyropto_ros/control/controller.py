@@ -228,6 +228,8 @@ class Controller:
         terms["plan_late"] = planner.late
         terms["plan_failures"] = planner.failures
         terms["plan_last_failure"] = planner.last_failure
+        terms["plan_float_failures"] = planner.float_failures
+        terms["plan_float_last_failure"] = planner.last_float_failure
         if choice is None:
             return target
         terms["plan_omega0"] = choice.omega0

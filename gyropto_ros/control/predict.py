@@ -431,6 +431,8 @@ class Planner:
         self.preview = WavePreview()
         self.filter = ElevationExcitation(model.hydro, self.preview.sample_period)
         self.float = FloatIdentifier(model, 1.0, 120.0)  # window and memory set by each request that uses it
+        self.float_failures = 0  # its updates that raised (the rows before stand; the model keeps what it had)
+        self.last_float_failure = ""
         self.next_choice: float | None = None
         self.choice: Choice | None = None
         self.pending: tuple[Request, object] | None = None  # (request, future) of the choice being evaluated
@@ -499,7 +501,12 @@ class Planner:
         if identify_float is not None and identify_float[0] > 0.0:
             window, memory, min_time = identify_float
             self.float.configure(window, memory)
-            self.float.update(self.observer, self.preview, self.filter, plant[0])
+            try:
+                self.float.update(self.observer, self.preview, self.filter, plant[0])
+            except Exception as exc:  # noqa: BLE001 - the identification is optional: its rows so far stand
+                self.float.start = None  # its next windows start afresh
+                self.float_failures += 1
+                self.last_float_failure = f"{type(exc).__name__}: {exc}"
             float_inertia = self.float.inertia(min_time)
         return Request(float(stamp), self.observer.state(), float(command), float(held), float(delay),
                        (float(plant[0]), float(plant[1]), float(float_inertia)), float(horizon), float(slack),
