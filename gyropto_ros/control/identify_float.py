@@ -21,8 +21,9 @@ hydrodynamics the controller is given), the radiation states the observer integr
 
 So J1 identified is the float's inertia as the model's hydrodynamics see it: an error in K1 or in the
 excitation ends up in it, which on a rig makes it an effective inertia, right for the model's motion rather
-than the float's own. In the batch twin (the same hydrodynamics) it comes within 1–5 % of the simulated float
-(docs/control.md §2).
+than the float's own. In the batch twin (the same hydrodynamics) it comes within 1–3 % of the simulated float on
+a tuning sea, and 1–2.5 % heavy where a miscalibrated coupling driver scales the identified Jp (docs/control.md
+§2, §5).
 """
 
 from __future__ import annotations
