@@ -40,7 +40,7 @@ class FloatIdentifier:
     constant ``memory`` s; ``update`` takes the samples an observer logged since the last call."""
 
     def __init__(self, model, window: float, memory: float):
-        self.model, self.window, self.memory = model, float(window), float(memory)
+        self.window, self.memory = float(window), float(memory)
         hydro, device = model.hydro, model.device
         self.stiffness = (float(hydro.stiffness_pitch), float(hydro.stiffness_yaw))
         self.added = (float(hydro.added_mass_pitch), float(hydro.added_mass_yaw))
@@ -96,7 +96,7 @@ class FloatIdentifier:
         bounds = np.array([begin] + ends)  # the windows' ends: [bounds[i], bounds[i + 1]]
         t = stamps[bounds]
         excitation_integral = self._excitation_integrals(preview, excitation, t)
-        rates = self._rates(stamps, angles)[bounds - HALF_SPAN]
+        rates = _rates(stamps, angles, bounds)
         spans = np.diff(stamps)
         psi = angles[bounds, 2]
         u = rates[:, 0] * np.sin(psi) + rates[:, 1] * np.cos(psi)
@@ -147,13 +147,14 @@ class FloatIdentifier:
             ends.append(b)
             a = b
 
-    @staticmethod
-    def _rates(stamps, angles) -> np.ndarray:
-        """Central-difference rates [rad/s] of the five angles over ``HALF_SPAN`` samples each side."""
-        k = 2 * HALF_SPAN
-        return (angles[k:] - angles[:-k]) / (stamps[k:] - stamps[:-k])[:, None]
-
 
 def _cumulative(values, spans) -> np.ndarray:
     """The trapezoid ∫ of ``values`` from the first sample to each (``spans``: the samples' intervals [s])."""
     return np.concatenate(([0.0], np.cumsum(0.5 * (values[1:] + values[:-1]) * spans)))
+
+
+def _rates(stamps, angles, at) -> np.ndarray:
+    """Central-difference rates [rad/s] of the five angles at the samples ``at``, over ``HALF_SPAN`` samples each
+    side."""
+    before, after = at - HALF_SPAN, at + HALF_SPAN
+    return (angles[after] - angles[before]) / (stamps[after] - stamps[before])[:, None]

@@ -40,7 +40,6 @@ from gyropto_ros.control.estimator import Estimate
 from gyropto_ros.control.identify import IDENTIFIED_RANGE, PlantIdentifier
 
 
-
 @dataclass
 class LawState:
     fast: float = float("nan")
