@@ -40,6 +40,7 @@
     law_identify_min_time: 20.0      # [s] of data before the identified Jp/c_g (and float inertia) is used
     law_identify_float_window: 1.0   # [s] online identification of the float's inertia for the predictive mode's
                                      #     model (needs the wave preview); 0 = off (the device file's float)
+    law_identify_float_fit: inertia  # J1 alone | joint (J1 and the gyroscopic moment's Jp) | joint_driver
     law_plan_every: 4.0              # [s] predictive mode (needs wave/elevation ≥ horizon + 2.1 s ahead): a choice of
                                      #     c_c this often; 0 = off. 4 s with the horizon below: docs/control.md §2
     law_plan_horizon: 16.0           # [s] how far ahead the device model runs per candidate c_c

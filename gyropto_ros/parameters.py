@@ -185,6 +185,10 @@ CONTROLLER = (
           "encoders and the wave preview (the float's equations integrated over it, the model's hydrodynamics); "
           "the predictive mode's model then uses it (within 1/2–2 × the device file's); 0: off (the device "
           "file's float)", "s", ge=0, le=60, dynamic=True),
+    Param("law_identify_float_fit", "what the float's identification fits: inertia (J1 alone, with the law's "
+          "Jp in the gyroscopic moment), joint (J1 and that Jp together; the model takes J1), joint_driver (also "
+          "the ratio of that Jp to the law's, the coupling driver's gain, in the model)",
+          choices=("inertia", "joint", "joint_driver"), dynamic=True),
     Param("law_plan_every", "predictive mode: a new choice of c_c this often, from the device model run "
           "law_plan_horizon ahead on the wave preview (wave/elevation); 0: off (the law alone)", "s", ge=0, le=60,
           dynamic=True),

@@ -36,7 +36,7 @@ def parse_variant(text: str) -> tuple[str, tuple]:
         key, eq, value = item.partition("=")
         if not eq:
             raise ValueError(f"variant {name!r}: {item!r} is not KEY=VALUE")
-        pairs.append((key.strip(), float(value)))
+        pairs.append((key.strip(), evaluate.override_value(value)))
     return name.strip(), tuple(pairs)
 
 

@@ -50,6 +50,19 @@ def test_by_default_every_case_runs_on_all_25_held_out_seas_and_the_subgrid_is_a
     assert len({(arg[0], arg[1].name) for kind, arg in todo if kind == "bound"}) == 7 * 25
 
 
+def test_a_set_override_is_a_number_or_a_choice_and_a_bad_one_is_refused_before_any_run(tmp_path, capsys, monkeypatch):
+    import argparse
+    assert ev.override_value(" 0.5") == 0.5 and ev.override_value("joint ") == "joint"
+    parser = argparse.ArgumentParser()
+    ev.add_arguments(parser)
+    monkeypatch.setattr(ev, "evaluate", lambda *a, **k: pytest.fail("runs started"))
+    for bad, why in (("law_identify_float_fit=joint_or_not", "must be one of inertia, joint"),
+                     ("law_plan_every=-1", "law_plan_every"), ("no_such_gain=1", "unknown parameter")):
+        args = parser.parse_args(["--seas", "tuning", "--set", bad, "--out", str(tmp_path)])
+        assert ev.run(args) == 2
+        assert why in capsys.readouterr().out
+
+
 def test_steepness_uses_the_deep_water_peak_wavelength():
     assert Sea(0.5, 2.0, 1).steepness == pytest.approx(0.5 / (9.81 * 4.0 / (2 * math.pi)))
     assert Sea(0.3, 2.5, 1).steepness < ev.STEEPNESS_LIMIT < Sea(0.7, 1.6, 1).steepness

@@ -6,6 +6,7 @@ import math
 from functools import lru_cache
 
 import numpy as np
+import pytest
 
 from gyropto_ros.control.identify import IDENTIFIED_RANGE
 from gyropto_ros.control.predict import Planner
@@ -36,7 +37,8 @@ def measured(model, state):
     return (angles + math.pi) % (2 * math.pi) - math.pi
 
 
-def fed_planner(identify=(1.0, 120.0, 20.0), every: float = 4.0, until: float | None = None):
+def fed_planner(identify=(1.0, 120.0, 20.0, "inertia"), every: float = 4.0, until: float | None = None,
+                plant=(0.1, 8e-4)):
     """A planner of the configured device fed the lighter float's run (encoders, and the preview ``AHEAD`` s
     ahead), asked for a choice's request every ``every`` s: (planner, the last request, the simulated J1)."""
     simulated, spectrum, t, states = lighter_float_run()
@@ -49,8 +51,7 @@ def fed_planner(identify=(1.0, 120.0, 20.0), every: float = 4.0, until: float | 
             sent += 1
         planner.observe(t[k], measured(simulated.model, states[k]))
         if k % int(every / PERIOD) == 0 and planner.can_choose(t[k], 8.0):
-            request = planner.request(t[k], 0.01, 0.01, (0.1, 8e-4), every, 8.0, 0.3, 0.1,
-                                      identify_float=identify)
+            request = planner.request(t[k], 0.01, 0.01, plant, every, 8.0, 0.3, 0.1, identify_float=identify)
     return planner, request, simulated.model.device.inertia_float
 
 
@@ -66,11 +67,60 @@ def test_the_float_s_inertia_is_identified_from_the_encoders_and_the_preview():
     assert planner.model_for(request.plant).device.inertia_flywheel_polar == 0.1
 
 
+def test_the_joint_fit_finds_the_float_and_the_gyroscopic_moment_s_jp_where_a_wrong_jp_misleads_j1_alone():
+    planner, _, simulated = fed_planner()
+    j1, jp = planner.float.joint()
+    assert abs(j1 - simulated) / simulated < 0.03, j1
+    assert abs(jp - 0.1) / 0.1 < 0.05, jp  # the simulated device's Jp
+    # J1 alone with the Jp a coupling driver 20 % strong gives the flywheel's identification (Jp / 1.2)
+    misled, _, _ = fed_planner(plant=(0.1 / 1.2, 8e-4 / 1.2))
+    assert abs(misled.float.estimate() - simulated) > 2.0 * abs(j1 - simulated), (misled.float.estimate(), j1)
+    np.testing.assert_allclose(misled.float.joint(), (j1, jp), rtol=1e-9)  # the joint fit does not use it
+
+
+def test_joint_driver_takes_the_ratio_of_the_two_jp_as_the_driver_s_gain_and_joint_does_not():
+    """The law's (Jp, c_g) as a coupling driver 20 % strong makes the flywheel's identification give them:
+    both / 1.2."""
+    law_plant = (0.1 / 1.2, 8e-4 / 1.2)
+    planner, request, simulated = fed_planner(identify=(1.0, 120.0, 20.0, "joint_driver"), plant=law_plant)
+    j1, jp = planner.float.joint()
+    assert request.plant[:2] == law_plant and abs(request.plant[2] - j1) < 0.5
+    assert abs(request.plant[3] - 1.2) < 0.06, request.plant
+    _, joint, _ = fed_planner(identify=(1.0, 120.0, 20.0, "joint"), plant=law_plant)
+    assert joint.plant[3] == 1.0 and abs(joint.plant[2] - j1) < 0.5
+    _, alone, _ = fed_planner(identify=(1.0, 120.0, 20.0, "inertia"), plant=law_plant)
+    assert alone.plant[3] == 1.0 and abs(alone.plant[2] - simulated) > abs(joint.plant[2] - simulated)
+    # a driver gain out of range is not used
+    planner, request, _ = fed_planner(identify=(1.0, 120.0, 20.0, "joint_driver"), plant=(0.1 / 2.5, 8e-4 / 2.5))
+    assert request.plant[3] == 1.0
+
+
+def test_the_model_runs_the_driver_s_gain_on_the_law_s_plant_and_on_every_command():
+    """A request with the law's (Jp/g, c_g/g) and gain g scores as one with (Jp, c_g), gain 1 and every c_c
+    (command, held, candidates, slew) × g: the model's device and its applied c_c are the rig's."""
+    import dataclasses
+
+    planner, request, _ = fed_planner(identify=(1.0, 120.0, 20.0, "inertia"))
+    assert request.plant[3] == 1.0
+    g = 1.2
+    scaled = dataclasses.replace(request, plant=(0.1 / g, 8e-4 / g, request.plant[2], g))
+    plain = dataclasses.replace(request, command=g * request.command, held=g * request.held,
+                                rate_max=g * request.rate_max, candidates=tuple(g * c for c in request.candidates))
+    a, b = planner.evaluate(scaled), planner.evaluate(plain)
+    np.testing.assert_allclose(a.shares, b.shares, atol=1e-9)
+    np.testing.assert_allclose(a.energies, b.energies, rtol=1e-9)
+    assert a.coupling_cc == pytest.approx(b.coupling_cc / g)  # the choice is a command
+    assert planner.model_for((0.1 / g * g, 8e-4 / g * g, request.plant[2])).device.inertia_flywheel_polar == \
+        pytest.approx(0.1)
+    unscaled = planner.evaluate(dataclasses.replace(request, plant=(0.1 / g, 8e-4 / g, request.plant[2], 1.0)))
+    assert unscaled.energies != a.energies  # (the gain matters)
+
+
 def test_the_identified_float_is_used_only_after_its_min_time_and_off_is_the_model_s_own():
     configured = evaluate.assemble(())[0].model.device.inertia_float
-    _, early, _ = fed_planner(identify=(1.0, 120.0, 1e6))
+    _, early, _ = fed_planner(identify=(1.0, 120.0, 1e6, "inertia"))
     assert early.plant[2] == configured  # not yet the min time of windows behind it
-    planner, off, _ = fed_planner(identify=(0.0, 120.0, 20.0))
+    planner, off, _ = fed_planner(identify=(0.0, 120.0, 20.0, "inertia"))
     assert off.plant[2] == configured and planner.float.weight == 0.0
     assert planner.model_for(off.plant) is planner.model_for((0.1, 8e-4))  # the device file's float itself
     planner, _, _ = fed_planner(identify=None)
@@ -82,7 +132,7 @@ def test_an_identified_float_out_of_range_is_not_used():
     ident = planner.float
     assert ident.weight > 20.0
     for factor, used in ((IDENTIFIED_RANGE[1] * 1.01, False), (IDENTIFIED_RANGE[0] * 0.99, False), (0.9, True)):
-        ident.xy = ident.xx * factor * ident.configured
+        ident.x_given = ident.xx * factor * ident.configured
         assert (ident.inertia(20.0) != ident.configured) is used
 
 
@@ -133,7 +183,8 @@ def test_an_identification_that_raises_leaves_the_choice_and_is_counted(monkeypa
     simulated, spectrum, t, states = lighter_float_run()
     k = int(30.0 / PERIOD)
     planner.observe(t[k], measured(simulated.model, states[k]))
-    request = planner.request(t[k], 0.01, 0.01, (0.1, 8e-4), 4.0, 8.0, 0.3, 0.1, identify_float=(1.0, 120.0, 20.0))
+    request = planner.request(t[k], 0.01, 0.01, (0.1, 8e-4), 4.0, 8.0, 0.3, 0.1,
+                              identify_float=(1.0, 120.0, 20.0, "inertia"))
     assert request is not None and request.plant[2] == found  # the rows before stand
     assert planner.float_failures == 1 and "FloatingPointError: a row of NaNs" in planner.last_float_failure
     assert planner.float.start is None

@@ -322,6 +322,10 @@ def test_with_the_preview_the_controller_commands_the_choices_within_its_limits(
     # the float's identification runs with the choices (the configuration's), and the diagnostics say its J1
     assert core.config.law_identify_float_window > 0.0 and core.planner.float.weight > 10.0
     assert core.law.state.terms["plan_float_inertia"] == choice.plant[2]
+    # the configuration's fit is J1 alone: the model runs the driver as told; the two Jp's ratio is reported
+    assert core.config.law_identify_float_fit == "inertia"
+    assert core.law.state.terms["plan_driver_gain"] == choice.plant[3] == 1.0
+    assert core.law.state.terms["plan_driver_gain_estimate"] is core.planner.driver_gain
     config = core.config
     assert np.all(np.abs(np.diff(predictive)) <= config.coupling_cc_rate_max * config.watchdog_timeout + 1e-12)
     assert np.all((predictive >= config.coupling_cc_min) & (predictive <= config.coupling_cc_max))

@@ -13,7 +13,7 @@ import dataclasses
 from dataclasses import dataclass, fields
 from typing import Any, Mapping
 
-from gyropto_ros.config import ConfigError, check_range, number, ros_parameters
+from gyropto_ros.config import ConfigError, check_range, choice, number, ros_parameters
 from gyropto_ros.parameters import CONTROLLER, by_name, check
 
 CONFIG_FILE = "controller.yaml"
@@ -52,6 +52,7 @@ class ControllerConfig:
     law_identify_memory: float  # [s] forgetting time constant of the identifications
     law_identify_min_time: float  # [s] of windows before the identified Jp/c_g (and J1) is used
     law_identify_float_window: float  # [s] window of the float inertia's identification (predictive mode); 0: off
+    law_identify_float_fit: str  # "inertia" | "joint" | "joint_driver": what the float's identification fits
     law_plan_every: float  # [s] predictive mode: a choice this often; 0: off
     law_plan_horizon: float  # [s] how far ahead the model runs
     law_plan_slack: float  # in-band share a candidate may lose against the best one
@@ -95,7 +96,8 @@ class ControllerConfig:
         """Each value within its schema range (``parameters.CONTROLLER``), then the relations between them."""
         src = source or f"config/{CONFIG_FILE}"
         for f in fields(self):
-            number({f.name: getattr(self, f.name)}, f.name, src)  # a finite number
+            if f.type != "str":
+                number({f.name: getattr(self, f.name)}, f.name, src)  # a finite number
         check(CONTROLLER, dataclasses.asdict(self), src)
         if not self.coupling_cc_max > self.coupling_cc_min:
             raise ConfigError(f"coupling_cc_max = {self.coupling_cc_max} in {src}: must be > coupling_cc_min "
@@ -130,8 +132,11 @@ class ControllerConfig:
             raise ConfigError(f"unknown parameter(s) {', '.join(unknown)} in {src}: known are "
                               f"{', '.join(sorted(known | set(NODE_KEYS)))}")
         obj = cls.__new__(cls)  # bypass __post_init__ so that errors name this source
+        schema = by_name(CONTROLLER)
         for f in fields(cls):
-            object.__setattr__(obj, f.name, number(values, f.name, src))
+            value = (choice(values, f.name, schema[f.name].choices, src) if f.type == "str"
+                     else number(values, f.name, src))
+            object.__setattr__(obj, f.name, value)
         obj.validate(src)
         return obj
 

@@ -213,7 +213,7 @@ class Controller:
                                           c.law_plan_horizon, c.law_plan_slack, c.coupling_cc_rate_max,
                                           c.law_plan_delay, c.law_plan_peak_frequency,
                                           identify_float=(c.law_identify_float_window, c.law_identify_memory,
-                                                          c.law_identify_min_time))
+                                                          c.law_identify_min_time, c.law_identify_float_fit))
                 if request is None:
                     planner.drop()  # no preview (or no state yet): the law's own target
                 else:
@@ -230,10 +230,12 @@ class Controller:
         terms["plan_last_failure"] = planner.last_failure
         terms["plan_float_failures"] = planner.float_failures
         terms["plan_float_last_failure"] = planner.last_float_failure
+        terms["plan_driver_gain_estimate"] = planner.driver_gain
         if choice is None:
             return target
         terms["plan_omega0"] = choice.omega0
         terms["plan_float_inertia"] = choice.plant[2]
+        terms["plan_driver_gain"] = choice.plant[3]
         return self._clamp(choice.coupling_cc)
 
     def _clamp(self, cc: float) -> float:

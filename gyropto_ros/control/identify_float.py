@@ -11,8 +11,16 @@ integrated over a window [a, b]:
 
     J1 · Δφ̇1 = −K1 ∫φ1 dt − ∫C·x dt − D Δφ1 + ∫M1 dt − A33∞ Δφ̇1 − Δ[sinψ · G]
 
-and the same about the vertical axis with cosψ: each window gives two rows of a least-squares fit of the one
-unknown J1, forgetting with time constant ``memory``. The rates at the window's ends are central differences
+and the same about the vertical axis with cosψ: each window gives two rows of a least-squares fit, forgetting
+with time constant ``memory``. With G = Jp (u + ϑ̇) − Jd u (Jd the flywheel's diametral inertia) the rows are
+linear in J1 and Jp together:
+
+    J1 · Δφ̇1 + Jp · Δ[sinψ (u + ϑ̇)] = −K1 ∫φ1 dt − ∫C·x dt − D Δφ1 + ∫M1 dt − A33∞ Δφ̇1 + Jd Δ[sinψ u]
+
+so the same rows give J1 alone with a given Jp (``estimate``: the law's, identified or configured, as each
+update had it) or J1 and Jp fitted together (``joint``). The Jp of the joint fit is the gyroscopic moment's: a coupling driver that
+applies g × its command scales the flywheel's identification (``identify.PlantIdentifier``: Jp/g, c_g/g) but
+not this one, so their ratio measures g. The rates at the window's ends are central differences
 over ``HALF_SPAN`` samples each side (as ``identify.PlantIdentifier``'s); the integrals are trapezoids over the
 samples. Everything else is the model's: K1, K3, the added masses and the radiation realisation (the
 hydrodynamics the controller is given), the radiation states the observer integrates from the float's rates
@@ -32,7 +40,7 @@ import math
 
 import numpy as np
 
-from gyropto_ros.control.identify import HALF_SPAN, IDENTIFIED_RANGE
+from gyropto_ros.control.identify import HALF_SPAN, IDENTIFIED_RANGE, MIN_INDEPENDENCE
 
 
 class FloatIdentifier:
@@ -47,7 +55,10 @@ class FloatIdentifier:
         self.feedthrough = (model.rad_pitch.D, model.rad_yaw.D)
         self.flywheel_diametral = float(device.inertia_flywheel_diametral)
         self.configured = float(device.inertia_float)
-        self.xx = self.xy = 0.0  # the normal equation: Σ x², Σ x y
+        self.configured_flywheel = float(device.inertia_flywheel_polar)
+        # the normal equations of the rows x J1 + z Jp = y: Σ x², Σ x z, Σ z², Σ x y, Σ z y; and Σ x (y − Jp z)
+        # with the Jp each update was given (J1 alone)
+        self.xx = self.xz = self.zz = self.xy = self.zy = self.x_given = 0.0
         self.weight = 0.0  # [s] of windows behind it (forgotten alike)
         self.start: int | None = None  # the observer's sample that opens the next window
         self.epoch = None  # the observer's ``resets`` when ``start`` was set
@@ -56,22 +67,46 @@ class FloatIdentifier:
         self.window, self.memory = float(window), float(memory)
 
     def estimate(self) -> float | None:
-        """J1 [kg m²] of the rows so far; None before any."""
-        return float(self.xy / self.xx) if self.xx > 0.0 else None
+        """J1 [kg m²] of the rows so far, each with the Jp its update was given in G; None before any."""
+        return float(self.x_given / self.xx) if self.xx > 0.0 else None
+
+    def joint(self) -> tuple[float, float] | None:
+        """(J1, Jp) [kg m²] fitted together from the rows so far; None while they cannot separate the two."""
+        det = self.xx * self.zz - self.xz * self.xz
+        if not (self.xx > 0.0 and self.zz > 0.0 and det > MIN_INDEPENDENCE * self.xx * self.zz):
+            return None
+        return (float((self.zz * self.xy - self.xz * self.zy) / det),
+                float((self.xx * self.zy - self.xz * self.xy) / det))
 
     def inertia(self, min_time: float) -> float:
-        """J1 [kg m²] for the model: identified once ``min_time`` s of windows is behind it and within
-        ``IDENTIFIED_RANGE`` of the configured one, else the configured."""
-        found = self.estimate()
-        if self.weight < min_time or found is None:
+        """J1 [kg m²] for the model (``estimate``): identified once ``min_time`` s of windows is behind it and
+        within ``IDENTIFIED_RANGE`` of the configured one, else the configured."""
+        if self.weight < min_time:
             return self.configured
-        ratio = found / self.configured
-        return found if IDENTIFIED_RANGE[0] <= ratio <= IDENTIFIED_RANGE[1] else self.configured
+        return self._within(self.estimate(), self.configured) or self.configured
+
+    def inertia_and_flywheel(self, min_time: float) -> tuple[float, float | None]:
+        """(J1, Jp) [kg m²] of the joint fit for the model once ``min_time`` s of windows is behind it, each within
+        ``IDENTIFIED_RANGE`` of the configured; else the configured J1 and None for Jp (the caller's stands)."""
+        found = self.joint() if self.weight >= min_time else None
+        if found is None:
+            return self.configured, None
+        j1 = self._within(found[0], self.configured)
+        jp = self._within(found[1], self.configured_flywheel)
+        if j1 is None or jp is None:
+            return self.configured, None
+        return j1, jp
+
+    @staticmethod
+    def _within(value: float | None, configured: float) -> float | None:
+        if value is None or not IDENTIFIED_RANGE[0] <= value / configured <= IDENTIFIED_RANGE[1]:
+            return None
+        return value
 
     def update(self, observer, preview, excitation, flywheel_polar: float) -> int:
         """Add the windows the ``observer``'s log (a ``StateObserver``) completes since the last call, where the
         ``preview`` (a ``WavePreview``) gives their excitation through ``excitation`` (an ``ElevationExcitation``
-        on its grid); ``flywheel_polar``: the Jp [kg m²] of G. Returns the windows added."""
+        on its grid); ``flywheel_polar``: the Jp [kg m²] of G for J1 alone. Returns the windows added."""
         first = observer.first_kept + HALF_SPAN  # the first sample with a central rate
         last = observer.written - 1 - HALF_SPAN  # the last
         if self.epoch != observer.resets or self.start is None or self.start < first:
@@ -100,19 +135,26 @@ class FloatIdentifier:
         spans = np.diff(stamps)
         psi = angles[bounds, 2]
         u = rates[:, 0] * np.sin(psi) + rates[:, 1] * np.cos(psi)
-        momentum = (flywheel_polar - self.flywheel_diametral) * u + flywheel_polar * rates[:, 4]  # G
-        xs, ys = [], []
+        spin = u + rates[:, 4]  # G = Jp · spin − Jd · u
+        momentum = (flywheel_polar - self.flywheel_diametral) * u + flywheel_polar * rates[:, 4]  # G, the given Jp
+        xs, zs, ys, gs = [], [], [], []
         for axis, lever in ((0, np.sin), (1, np.cos)):
             dx = np.diff(rates[:, axis])
             moment = (-self.stiffness[axis] * np.diff(_cumulative(angles[:, axis], spans)[bounds])
                       - np.diff(_cumulative(outputs[:, axis], spans)[bounds])
                       - self.feedthrough[axis] * np.diff(angles[bounds, axis]) + excitation_integral[axis])
             xs.append(dx)
-            ys.append(moment - self.added[axis] * dx - np.diff(lever(psi) * momentum))
+            zs.append(np.diff(lever(psi) * spin))
+            ys.append(moment - self.added[axis] * dx + self.flywheel_diametral * np.diff(lever(psi) * u))
+            gs.append(moment - self.added[axis] * dx - np.diff(lever(psi) * momentum))  # y − Jp z
+        x, z, y, given = np.stack(xs), np.stack(zs), np.stack(ys), np.stack(gs)  # (axis, window)
+        sums = np.stack(((x * x).sum(0), (x * z).sum(0), (z * z).sum(0), (x * y).sum(0), (z * y).sum(0),
+                         (x * given).sum(0)))
         for k, length in enumerate(np.diff(t)):
             forget = math.exp(-length / self.memory)
-            self.xx = forget * self.xx + float(xs[0][k] ** 2 + xs[1][k] ** 2)
-            self.xy = forget * self.xy + float(xs[0][k] * ys[0][k] + xs[1][k] * ys[1][k])
+            self.xx, self.xz, self.zz, self.xy, self.zy, self.x_given = (
+                forget * old + float(new) for old, new in
+                zip((self.xx, self.xz, self.zz, self.xy, self.zy, self.x_given), sums[:, k], strict=True))
             self.weight = forget * self.weight + float(length)
         self.start = lo + ends[-1]
         return len(ends)

@@ -34,6 +34,7 @@ from concurrent.futures import TimeoutError as FutureTimeout
 
 import numpy as np
 
+from gyropto_ros.control.identify import IDENTIFIED_RANGE
 from gyropto_ros.control.identify_float import FloatIdentifier
 from gyropto_ros.metrics import SYNC_TOLERANCE, SYNC_WINDOW, sync_mask
 from gyropto_ros.model.dynamics import GyroptoModel
@@ -365,7 +366,7 @@ class Choice:
     shares: tuple[float, ...]
     energies: tuple[float, ...]
     omega0: float
-    plant: tuple[float, float, float] = (math.nan,) * 3  # (Jp [kg m²], c_g [N m s], J1 [kg m²]) of the model run
+    plant: tuple[float, ...] = (math.nan,) * 4  # the model run's (``Request.plant``)
 
 
 @dataclasses.dataclass
@@ -378,7 +379,9 @@ class Request:
     command: float  # [N m s] the c_c commanded there
     held: float  # [N m s] the target in effect until the choice takes effect (the last choice, or the law's)
     delay: float  # [s] from ``stamp`` to the measurement at which the choice takes effect
-    plant: tuple[float, float, float]  # (Jp [kg m²], c_g [N m s], J1 [kg m²] the float's inertia)
+    # (Jp [kg m²], c_g [N m s] as the law has them, J1 [kg m²] the float's inertia, g the coupling driver's gain:
+    # the model runs Jp·g, c_g·g and applied c_c = g × command)
+    plant: tuple[float, float, float, float]
     horizon: float  # [s]
     slack: float
     rate_max: float  # [N m s / s] the coupling driver's slew limit
@@ -432,6 +435,7 @@ class Planner:
         self.filter = ElevationExcitation(model.hydro, self.preview.sample_period)
         self.float = FloatIdentifier(model, 1.0, 120.0)  # window and memory set by each request that uses it
         self.float_failures = 0  # its updates that raised (the rows before stand; the model keeps what it had)
+        self.driver_gain = math.nan  # the coupling driver's gain the float's identification gives (NaN: none yet)
         self.last_float_failure = ""
         self.next_choice: float | None = None
         self.choice: Choice | None = None
@@ -488,18 +492,20 @@ class Planner:
 
     def request(self, stamp: float, command: float, held: float, plant: tuple[float, float], every: float,
                 horizon: float, slack: float, rate_max: float, delay: float = 0.0, peak_frequency: float = 0.0,
-                candidates=CANDIDATES, identify_float: tuple[float, float, float] | None = None) -> Request | None:
+                candidates=CANDIDATES, identify_float: tuple | None = None) -> Request | None:
         """What a choice at ``stamp`` [s] needs (``Request``), the next one due ``every`` s later; None when the
         state estimate or the preview is not there (``can_choose``). ``identify_float``: (window [s], memory [s],
-        min time [s]) of the float's identification (``FloatIdentifier``: the samples since the last request go
-        in, and the model takes its J1), or None (or a window of 0): the model's own J1. Cheap: the fit, the
-        identification's new windows and copies of the buffers."""
+        min time [s], fit) of the float's identification (``FloatIdentifier``: the samples since the last request
+        go in; fit "inertia": the model takes J1 alone, "joint": the J1 of J1 and Jp fitted together,
+        "joint_driver": that J1 and the two Jp's ratio as the coupling driver's gain), or None (or a window of 0):
+        the model's own J1 and a gain of 1. Cheap: the fit, the identification's new windows and copies of the
+        buffers."""
         if not self.can_choose(stamp, horizon):
             return None
         self.next_choice = stamp + every
-        float_inertia = self.model.device.inertia_float
+        float_inertia, driver_gain = self.model.device.inertia_float, 1.0
         if identify_float is not None and identify_float[0] > 0.0:
-            window, memory, min_time = identify_float
+            window, memory, min_time, fit = identify_float
             self.float.configure(window, memory)
             try:
                 self.float.update(self.observer, self.preview, self.filter, plant[0])
@@ -507,9 +513,15 @@ class Planner:
                 self.float.start = None  # its next windows start afresh
                 self.float_failures += 1
                 self.last_float_failure = f"{type(exc).__name__}: {exc}"
-            float_inertia = self.float.inertia(min_time)
+            joint_inertia, flywheel = self.float.inertia_and_flywheel(min_time)
+            # the coupling driver's gain, the ratio of the two Jp (a diagnostic whatever the fit)
+            self.driver_gain = math.nan if flywheel is None else flywheel / plant[0]
+            float_inertia = self.float.inertia(min_time) if fit == "inertia" else joint_inertia
+            if fit == "joint_driver" and IDENTIFIED_RANGE[0] <= self.driver_gain <= IDENTIFIED_RANGE[1]:
+                driver_gain = self.driver_gain
         return Request(float(stamp), self.observer.state(), float(command), float(held), float(delay),
-                       (float(plant[0]), float(plant[1]), float(float_inertia)), float(horizon), float(slack),
+                       (float(plant[0]), float(plant[1]), float(float_inertia), float(driver_gain)), float(horizon),
+                       float(slack),
                        float(rate_max),
                        peak_frequency if peak_frequency > 0.0 else float("nan"),
                        None if peak_frequency > 0.0 else list(self.preview.eta),
@@ -585,16 +597,17 @@ class Planner:
         omega0 = r.omega0 if r.record is None else peak_frequency(r.record, self.preview.sample_period)
         if not omega0 > 0.0:
             return None
-        model = self.model_for(r.plant)
+        gain = r.plant[3] if len(r.plant) > 3 else 1.0  # the coupling driver's: applied c_c = gain × command
+        model = self.model_for((gain * r.plant[0], gain * r.plant[1]) + tuple(r.plant[2:3]))
         history_t, history_v = r.history
         # the prediction's output period: the measurements' mean period over the ring-speed history
         period = max((history_t[-1] - history_t[0]) / max(len(history_t) - 1, 1), 1e-3)
         n_sub = max(1, int(math.ceil(period / self.step - 1e-9)))
         periods = max(1, int(math.ceil(r.horizon / period - 1e-9)))
         shares, energies = score_candidates(
-            model, self.filter, r.elevation, r.stamp, r.state, period, n_sub, periods, r.command, r.held,
-            r.candidates, int(round(r.delay / period)), max(1, int(round(SLEW_STEP / period))),
-            r.rate_max * SLEW_STEP, r.history, omega0)
+            model, self.filter, r.elevation, r.stamp, r.state, period, n_sub, periods, gain * r.command,
+            gain * r.held, [gain * c for c in r.candidates], int(round(r.delay / period)),
+            max(1, int(round(SLEW_STEP / period))), gain * r.rate_max * SLEW_STEP, r.history, omega0)
         scored = list(zip(shares, energies, r.candidates, strict=True))
         return Choice(r.stamp, float(pick(scored, slack=r.slack)), shares, energies, omega0, r.plant)
 

@@ -258,6 +258,15 @@ def simulate_run(run: Run):
     return result, spectrum, omega0
 
 
+def override_value(text: str) -> float | str:
+    """A controller parameter's value as ``--set KEY=VALUE`` gives it: a number, else a string parameter's
+    choice (the configuration checks either)."""
+    try:
+        return float(text)
+    except ValueError:
+        return text.strip()
+
+
 def run_policy(run: Run) -> dict:
     """One simulation; the run's metrics (and a thinned trace for the plots)."""
     t0 = time.perf_counter()
@@ -691,10 +700,19 @@ def run(args) -> int:
     overrides = []
     for item in args.set:
         key, _, value = item.partition("=")
-        overrides.append((key.strip(), float(value)))
+        overrides.append((key.strip(), override_value(value)))
     if overrides and args.seas != "tuning":
         print("gyropto evaluate: --set (gain overrides) only on the tuning seas: never tune on held-out seas")
         return 2
+    if overrides:
+        from gyropto_ros.config import ConfigError
+        from gyropto_ros.control import load_controller_config
+
+        try:  # refused here, before any run, rather than in every worker
+            load_controller_config().replace("--set", **dict(overrides))
+        except ConfigError as exc:
+            print(f"gyropto evaluate: --set: {exc}")
+            return 2
     command = "gyropto evaluate " + " ".join(
         [f"--duration {args.duration:g}", f"--seas {args.seas}", f"--cases '{args.cases}'",
          f"--mismatch-seas {args.mismatch_seas}", f"--bounds {args.bounds}"] + [f"--set {s}" for s in args.set])
