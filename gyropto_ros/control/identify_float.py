@@ -18,20 +18,21 @@ linear in J1 and Jp together:
     J1 · Δφ̇1 + Jp · Δ[sinψ (u + ϑ̇)] = −K1 ∫φ1 dt − ∫C·x dt − D Δφ1 + ∫M1 dt − A33∞ Δφ̇1 + Jd Δ[sinψ u]
 
 so the same rows give J1 alone with a given Jp (``estimate``: the law's, identified or configured, as each
-update had it) or J1 and Jp fitted together (``joint``). The Jp of the joint fit is the gyroscopic moment's: a coupling driver that
-applies g × its command scales the flywheel's identification (``identify.PlantIdentifier``: Jp/g, c_g/g) but
-not this one, so their ratio measures g. The rates at the window's ends are central differences
+update had it) or J1 and Jp fitted together (``joint``). The Jp of the joint fit is the gyroscopic moment's: a
+coupling driver that applies g × its command scales the flywheel's identification (``identify.PlantIdentifier``:
+Jp/g, c_g/g) but not this one, so their ratio measures g. The rates at the window's ends are central differences
 over ``HALF_SPAN`` samples each side (as ``identify.PlantIdentifier``'s); the integrals are trapezoids over the
 samples. Everything else is the model's: K1, K3, the added masses and the radiation realisation (the
 hydrodynamics the controller is given), the radiation states the observer integrates from the float's rates
-(``predict.StateObserver``), the excitation of the wave preview by the model's impulse response
-(``ElevationExcitation``, on the preview's grid), and Jp (the one the law uses, identified or configured).
+(``predict.StateObserver``) and the excitation of the wave preview by the model's impulse response
+(``ElevationExcitation``, on the preview's grid).
 
 So J1 identified is the float's inertia as the model's hydrodynamics see it: an error in K1 or in the
 excitation ends up in it, which on a rig makes it an effective inertia, right for the model's motion rather
 than the float's own. In the batch twin (the same hydrodynamics) it comes within 1–3 % of the simulated float on
-a tuning sea, and 1–2.5 % heavy where a miscalibrated coupling driver scales the identified Jp (docs/control.md
-§2, §5).
+a tuning sea alone, and 1–2.5 % heavy where a miscalibrated coupling driver scales the identified Jp; fitted with
+Jp, within about 1 % there, and the two Jp's ratio within a few per cent of the driver's gain (docs/control.md §2,
+§5).
 """
 
 from __future__ import annotations
