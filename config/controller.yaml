@@ -45,6 +45,7 @@
                                      #     c_c this often; 0 = off. 4 s with the horizon below: docs/control.md §2
     law_plan_horizon: 16.0           # [s] how far ahead the device model runs per candidate c_c
     law_plan_slack: 0.3              # take the most energy among candidates within this of the best in-band share
+    law_plan_ensemble_spread: 0.0    # score each candidate over J1 × (1 ∓ this) as well (a mean); 0 = J1 alone
     law_plan_peak_frequency: 0.0     # [rad/s] ω0 of the band it holds; 0 = the wave preview's periodogram peak
     law_plan_delay: 0.25             # [s] a choice takes effect this long after the measurement it is made from
                                      #     (its evaluation: ~0.1 s on a worker thread beside the measurements)

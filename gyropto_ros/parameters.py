@@ -196,6 +196,9 @@ CONTROLLER = (
           "this + 2.1 s beyond the clock (the excitation filter's 2 s and a margin)", "s", gt=0, le=60, dynamic=True),
     Param("law_plan_slack", "the predictive mode takes the most energy among the candidates whose share of the "
           "horizon in the sync band is within this of the best candidate's", ge=0, le=1, dynamic=True),
+    Param("law_plan_ensemble_spread", "the predictive mode scores each candidate by its mean over three models "
+          "of the float, J1 × (1 − this, 1, 1 + this) (for a J1 known only to a few per cent; three times the "
+          "evaluation's work); 0: the one model", ge=0, le=0.2, dynamic=True),
     Param("law_plan_peak_frequency", "ω0 of the sync band the predictive mode holds (the programmed sea's peak); "
           "0: the peak of the wave preview's periodogram", "rad/s", ge=0, dynamic=True),
     Param("law_plan_delay", "a predictive choice made from the measurement at t takes effect at the first one at "

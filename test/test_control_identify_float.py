@@ -116,6 +116,24 @@ def test_the_model_runs_the_driver_s_gain_on_the_law_s_plant_and_on_every_comman
     assert unscaled.energies != a.energies  # (the gain matters)
 
 
+def test_an_ensemble_scores_each_candidate_by_its_mean_over_three_floats():
+    import dataclasses
+
+    planner, request, _ = fed_planner()
+    assert request.ensemble == (1.0,)
+    j1 = request.plant[2]
+    singles = [planner.evaluate(dataclasses.replace(request, plant=request.plant[:2] + (f * j1, 1.0)))
+               for f in (0.97, 1.0, 1.03)]
+    assert singles[0].energies != singles[2].energies  # (the float matters)
+    mean = planner.evaluate(dataclasses.replace(request, ensemble=(0.97, 1.0, 1.03)))
+    np.testing.assert_allclose(mean.shares, np.mean([c.shares for c in singles], axis=0), rtol=1e-12)
+    np.testing.assert_allclose(mean.energies, np.mean([c.energies for c in singles], axis=0), rtol=1e-12)
+    assert mean.plant == request.plant  # the choice reports the model's own J1
+    planner, request, _ = fed_planner(until=30.0)
+    later = planner.request(30.0, 0.01, 0.01, (0.1, 8e-4), 4.0, 8.0, 0.3, 0.1, identify_float=None, spread=0.03)
+    assert later.ensemble == (0.97, 1.0, 1.03)
+
+
 def test_the_identified_float_is_used_only_after_its_min_time_and_off_is_the_model_s_own():
     configured = evaluate.assemble(())[0].model.device.inertia_float
     _, early, _ = fed_planner(identify=(1.0, 120.0, 1e6, "inertia"))

@@ -56,6 +56,7 @@ class ControllerConfig:
     law_plan_every: float  # [s] predictive mode: a choice this often; 0: off
     law_plan_horizon: float  # [s] how far ahead the model runs
     law_plan_slack: float  # in-band share a candidate may lose against the best one
+    law_plan_ensemble_spread: float  # J1 × (1 ∓ this) beside J1 in the choice's score (a mean); 0: J1 alone
     law_plan_peak_frequency: float  # [rad/s] ω0 of the band; 0: from the wave preview
     law_plan_delay: float  # [s] from the measurement a choice is made from to the one it takes effect at
     law_utilisation_gain: float  # [1/s] d ln(factor)/dt = gain · (reference − utilisation peak); 0: off

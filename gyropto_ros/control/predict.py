@@ -390,6 +390,7 @@ class Request:
     history: tuple[np.ndarray, np.ndarray]  # the ring speeds [rad/s] at their stamps [s] in the sync window
     elevation: tuple[np.ndarray, np.ndarray]  # the preview's (stamps [s], η [m]) the horizon needs
     candidates: tuple[float, ...]
+    ensemble: tuple[float, ...] = (1.0,)  # factors on the float's J1: each candidate's score is its mean over them
 
 
 class _Evaluated:
@@ -492,14 +493,15 @@ class Planner:
 
     def request(self, stamp: float, command: float, held: float, plant: tuple[float, float], every: float,
                 horizon: float, slack: float, rate_max: float, delay: float = 0.0, peak_frequency: float = 0.0,
-                candidates=CANDIDATES, identify_float: tuple | None = None) -> Request | None:
+                candidates=CANDIDATES, identify_float: tuple | None = None, spread: float = 0.0) -> Request | None:
         """What a choice at ``stamp`` [s] needs (``Request``), the next one due ``every`` s later; None when the
         state estimate or the preview is not there (``can_choose``). ``identify_float``: (window [s], memory [s],
         min time [s], fit) of the float's identification (``FloatIdentifier``: the samples since the last request
         go in; fit "inertia": the model takes J1 alone, "joint": the J1 of J1 and Jp fitted together,
         "joint_driver": that J1 and the two Jp's ratio as the coupling driver's gain), or None (or a window of 0):
-        the model's own J1 and a gain of 1. Cheap: the fit, the identification's new windows and copies of the
-        buffers."""
+        the model's own J1 and a gain of 1. ``spread`` > 0: each candidate is scored by the mean over models whose
+        J1 is × (1 − spread, 1, 1 + spread) (an ensemble, for a J1 known to a few per cent). Cheap: the fit, the
+        identification's new windows and copies of the buffers."""
         if not self.can_choose(stamp, horizon):
             return None
         self.next_choice = stamp + every
@@ -526,7 +528,8 @@ class Planner:
                        peak_frequency if peak_frequency > 0.0 else float("nan"),
                        None if peak_frequency > 0.0 else list(self.preview.eta),
                        self.observer.ring_history(stamp - SYNC_WINDOW),
-                       self.preview.samples(*self.needs(stamp, horizon)), tuple(candidates))
+                       self.preview.samples(*self.needs(stamp, horizon)), tuple(candidates),
+                       (1.0 - spread, 1.0, 1.0 + spread) if spread > 0.0 else (1.0,))
 
     def submit(self, request: Request) -> None:
         """Evaluate ``request`` (on the executor, or at once): its choice is pending until ``poll`` applies it."""
@@ -598,16 +601,24 @@ class Planner:
         if not omega0 > 0.0:
             return None
         gain = r.plant[3] if len(r.plant) > 3 else 1.0  # the coupling driver's: applied c_c = gain × command
-        model = self.model_for((gain * r.plant[0], gain * r.plant[1]) + tuple(r.plant[2:3]))
+        float_inertia = r.plant[2] if len(r.plant) > 2 else self.model.device.inertia_float
         history_t, history_v = r.history
         # the prediction's output period: the measurements' mean period over the ring-speed history
         period = max((history_t[-1] - history_t[0]) / max(len(history_t) - 1, 1), 1e-3)
         n_sub = max(1, int(math.ceil(period / self.step - 1e-9)))
         periods = max(1, int(math.ceil(r.horizon / period - 1e-9)))
-        shares, energies = score_candidates(
-            model, self.filter, r.elevation, r.stamp, r.state, period, n_sub, periods, gain * r.command,
-            gain * r.held, [gain * c for c in r.candidates], int(round(r.delay / period)),
-            max(1, int(round(SLEW_STEP / period))), gain * r.rate_max * SLEW_STEP, r.history, omega0)
+        scores = []
+        for factor in r.ensemble:
+            plant = (gain * r.plant[0], gain * r.plant[1]) + ((factor * float_inertia,) if factor != 1.0 else
+                                                               tuple(r.plant[2:3]))
+            scores.append(score_candidates(
+                self.model_for(plant), self.filter, r.elevation, r.stamp, r.state, period, n_sub, periods,
+                gain * r.command, gain * r.held, [gain * c for c in r.candidates], int(round(r.delay / period)),
+                max(1, int(round(SLEW_STEP / period))), gain * r.rate_max * SLEW_STEP, r.history, omega0))
+        if len(scores) == 1:
+            shares, energies = scores[0]
+        else:
+            shares, energies = (tuple(np.mean([s[k] for s in scores], axis=0).tolist()) for k in (0, 1))
         scored = list(zip(shares, energies, r.candidates, strict=True))
         return Choice(r.stamp, float(pick(scored, slack=r.slack)), shares, energies, omega0, r.plant)
 
