@@ -101,8 +101,11 @@ def test_runtime_parameters_are_validated_and_bad_ones_rejected_with_a_reason(co
 
     def setp(name, value):
         req = SetParameters.Request()
-        req.parameters = [Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
-                                                                    double_value=value))]
+        if isinstance(value, str):
+            v = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+        else:
+            v = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+        req.parameters = [Parameter(name=name, value=v)]
         return call(rig, SetParameters, "/gyropto/controller_node/set_parameters", req).results[0]
 
     out_of_range = setp("coupling_cc_max", -1.0)  # outside its descriptor's range: refused by rclpy
@@ -115,6 +118,16 @@ def test_runtime_parameters_are_validated_and_bad_ones_rejected_with_a_reason(co
     assert not fixed.successful and "read-only" in fixed.reason
     good = setp("law_deficit_gain", 2.0)
     assert good.successful, good.reason
+    # a string choice: one of its values, or refused with them named; a number where a string is declared too
+    unknown = setp("law_identify_float_fit", "joint_or_not")
+    assert not unknown.successful and "must be one of inertia, joint, joint_driver" in unknown.reason
+    assert not setp("law_identify_float_fit", 1.0).successful
+    chosen = setp("law_identify_float_fit", "joint")
+    assert chosen.successful, chosen.reason
+    from rcl_interfaces.srv import GetParameters
+    got = call(rig, GetParameters, "/gyropto/controller_node/get_parameters",
+               GetParameters.Request(names=["law_identify_float_fit"])).values[0]
+    assert got.string_value == "joint"
 
 
 def test_parameters_describe_themselves(controller):
