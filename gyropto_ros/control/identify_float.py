@@ -138,25 +138,27 @@ class FloatIdentifier:
         u = rates[:, 0] * np.sin(psi) + rates[:, 1] * np.cos(psi)
         spin = u + rates[:, 4]  # G = Jp · spin − Jd · u
         momentum = (flywheel_polar - self.flywheel_diametral) * u + flywheel_polar * rates[:, 4]  # G, the given Jp
-        xs, zs, ys, gs = [], [], [], []
-        for axis, lever in ((0, np.sin), (1, np.cos)):
+        rows = []  # per axis: x, z, y and y − Jp z with the given Jp, one entry per window
+        for axis, lever in ((0, np.sin(psi)), (1, np.cos(psi))):
             dx = np.diff(rates[:, axis])
             moment = (-self.stiffness[axis] * np.diff(_cumulative(angles[:, axis], spans)[bounds])
                       - np.diff(_cumulative(outputs[:, axis], spans)[bounds])
                       - self.feedthrough[axis] * np.diff(angles[bounds, axis]) + excitation_integral[axis])
-            xs.append(dx)
-            zs.append(np.diff(lever(psi) * spin))
-            ys.append(moment - self.added[axis] * dx + self.flywheel_diametral * np.diff(lever(psi) * u))
-            gs.append(moment - self.added[axis] * dx - np.diff(lever(psi) * momentum))  # y − Jp z
-        x, z, y, given = np.stack(xs), np.stack(zs), np.stack(ys), np.stack(gs)  # (axis, window)
-        sums = np.stack(((x * x).sum(0), (x * z).sum(0), (z * z).sum(0), (x * y).sum(0), (z * y).sum(0),
-                         (x * given).sum(0)))
-        for k, length in enumerate(np.diff(t)):
+            base = moment - self.added[axis] * dx
+            rows.append((dx, np.diff(lever * spin), base + self.flywheel_diametral * np.diff(lever * u),
+                         base - np.diff(lever * momentum)))
+        (x0, z0, y0, g0), (x1, z1, y1, g1) = rows
+        sums = np.array((x0 * x0 + x1 * x1, x0 * z0 + x1 * z1, z0 * z0 + z1 * z1, x0 * y0 + x1 * y1,
+                         z0 * y0 + z1 * y1, x0 * g0 + x1 * g1)).T.tolist()
+        for length, (xx, xz, zz, xy, zy, xg) in zip(np.diff(t).tolist(), sums, strict=True):
             forget = math.exp(-length / self.memory)
-            self.xx, self.xz, self.zz, self.xy, self.zy, self.x_given = (
-                forget * old + float(new) for old, new in
-                zip((self.xx, self.xz, self.zz, self.xy, self.zy, self.x_given), sums[:, k], strict=True))
-            self.weight = forget * self.weight + float(length)
+            self.xx = forget * self.xx + xx
+            self.xz = forget * self.xz + xz
+            self.zz = forget * self.zz + zz
+            self.xy = forget * self.xy + xy
+            self.zy = forget * self.zy + zy
+            self.x_given = forget * self.x_given + xg
+            self.weight = forget * self.weight + length
         self.start = lo + ends[-1]
         return len(ends)
 
