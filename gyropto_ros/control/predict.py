@@ -522,9 +522,8 @@ class Planner:
             if fit == "joint_driver" and IDENTIFIED_RANGE[0] <= self.driver_gain <= IDENTIFIED_RANGE[1]:
                 driver_gain = self.driver_gain
         return Request(float(stamp), self.observer.state(), float(command), float(held), float(delay),
-                       (float(plant[0]), float(plant[1]), float(float_inertia), float(driver_gain)), float(horizon),
-                       float(slack),
-                       float(rate_max),
+                       (float(plant[0]), float(plant[1]), float(float_inertia), float(driver_gain)),
+                       float(horizon), float(slack), float(rate_max),
                        peak_frequency if peak_frequency > 0.0 else float("nan"),
                        None if peak_frequency > 0.0 else list(self.preview.eta),
                        self.observer.ring_history(stamp - SYNC_WINDOW),
