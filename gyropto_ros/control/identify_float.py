@@ -30,9 +30,9 @@ hydrodynamics the controller is given), the radiation states the observer integr
 So J1 identified is the float's inertia as the model's hydrodynamics see it: an error in K1 or in the
 excitation ends up in it, which on a rig makes it an effective inertia, right for the model's motion rather
 than the float's own. In the batch twin (the same hydrodynamics) J1 alone comes within 1–3 % of the simulated
-float on the tuning seas, and 1–2.5 % heavy where a miscalibrated coupling driver scales the law's Jp; the joint
-fit's J1 within about 1 % there, and the two Jp's ratio within a few per cent of the driver's gain
-(docs/control.md §2, §5).
+float on the tuning seas, and up to 5 % off where a miscalibrated coupling driver scales the law's Jp; the joint
+fit's J1 within 2.5 % there, and the two Jp's ratio within a few per cent of the driver's gain (docs/control.md
+§2, §5).
 """
 
 from __future__ import annotations
