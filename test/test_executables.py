@@ -54,12 +54,17 @@ def test_executable_reaches_the_graph_and_exits_cleanly_on_a_signal(name, signam
 
 
 # main() returns, then the process lingers: its node must already have left the graph (a node left alive
-# is torn down by the middleware's static destructors during exit(), where Fast DDS crashed now and then)
-LINGER = """
+# is torn down by the middleware's static destructors during exit(), where Fast DDS crashed now and then).
+# It leaves at once when the departing participant's last messages arrive (0.01 s); when they are lost (twice
+# in CI on a loaded 2-core VM) the observer drops it only when its lease runs out, Fast DDS's default 20 s. So
+# the wait is beyond the lease and the process lingers beyond the wait: a node kept alive until exit() still
+# announces itself all that time and fails the test.
+LEASE = 20.0  # [s] Fast DDS's default participant lease (config/fastdds_profiles.xml leaves it)
+LINGER = f"""
 import sys, time, importlib
 code = importlib.import_module("gyropto_ros." + sys.argv[1]).main()
 print("main returned", code, flush=True)
-time.sleep(6.0)
+time.sleep({LEASE + 10.0})
 """
 
 
@@ -81,8 +86,9 @@ def test_a_stopped_node_leaves_the_graph_before_its_process_exits(name, ros_cont
             if line.startswith("main returned"):
                 break
         assert lines and lines[-1].strip() == "main returned 0", "".join(lines)
-        gone = wait_until(lambda: (name, "/gyropto") not in observer.get_node_names_and_namespaces(), 4.0)
-        assert gone, f"{name} is still in the graph {4.0} s after its main() returned"
+        wait = LEASE + 5.0
+        gone = wait_until(lambda: (name, "/gyropto") not in observer.get_node_names_and_namespaces(), wait)
+        assert gone, f"{name} is still in the graph {wait} s after its main() returned"
         assert proc.poll() is None, "the check must run while the process is still alive"
     finally:
         proc.kill()
