@@ -55,8 +55,9 @@ def test_executable_reaches_the_graph_and_exits_cleanly_on_a_signal(name, signam
 
 # main() returns, then the process lingers: its node must already have left the graph (a node left alive
 # is torn down by the middleware's static destructors during exit(), where Fast DDS crashed now and then).
-# It leaves at once when the departing participant's last messages arrive (0.01 s); when they are lost (twice
-# in CI on a loaded 2-core VM) the observer drops it only when its lease runs out, Fast DDS's default 20 s. So
+# It leaves at once when the departing participant's last messages arrive (0.01 s); when they are lost (most
+# likely what failed twice in CI on a loaded 2-core VM: still listed 4 s after) the observer drops it only when
+# its lease runs out, Fast DDS's default 20 s. So
 # the wait is beyond the lease and the process lingers beyond the wait: a node kept alive until exit() still
 # announces itself all that time and fails the test.
 LEASE = 20.0  # [s] Fast DDS's default participant lease (config/fastdds_profiles.xml leaves it)
