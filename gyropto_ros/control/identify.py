@@ -33,6 +33,11 @@ IDENTIFIED_RANGE = (0.5, 2.0)  # an identified value (Jp/c_g, J1) is used only w
 MIN_INDEPENDENCE = 1e-3  # 1 − ρ² of the two regressors below this: the rows do not separate Jp from c_g
 
 
+
+def in_identified_range(ratio: float) -> bool:
+    """An identified value over the configured one (or a gain) within ``IDENTIFIED_RANGE`` (NaN: not)."""
+    return IDENTIFIED_RANGE[0] <= ratio <= IDENTIFIED_RANGE[1]
+
 class PlantIdentifier:
     """Least-squares (Jp, c_g) from windows of ``window`` s, forgetting with time constant ``memory`` s."""
 

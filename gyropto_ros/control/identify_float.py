@@ -41,7 +41,7 @@ import math
 
 import numpy as np
 
-from gyropto_ros.control.identify import HALF_SPAN, IDENTIFIED_RANGE, MIN_INDEPENDENCE
+from gyropto_ros.control.identify import HALF_SPAN, MIN_INDEPENDENCE, in_identified_range
 
 
 class FloatIdentifier:
@@ -100,7 +100,7 @@ class FloatIdentifier:
 
     @staticmethod
     def _within(value: float | None, configured: float) -> float | None:
-        if value is None or not IDENTIFIED_RANGE[0] <= value / configured <= IDENTIFIED_RANGE[1]:
+        if value is None or not in_identified_range(value / configured):
             return None
         return value
 

@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 
 from gyropto_ros.control.config import ControllerConfig
 from gyropto_ros.control.estimator import Estimate
-from gyropto_ros.control.identify import IDENTIFIED_RANGE, PlantIdentifier
+from gyropto_ros.control.identify import PlantIdentifier, in_identified_range
 
 
 @dataclass
@@ -183,7 +183,7 @@ class CouplingLaw:
         if found is None or not (found[0] > 0.0 and found[1] > 0.0):
             return configured
         ratio = (found[0] / found[1]) / (configured[0] / configured[1])
-        return found if IDENTIFIED_RANGE[0] <= ratio <= IDENTIFIED_RANGE[1] else configured
+        return found if in_identified_range(ratio) else configured
 
     def lever(self) -> float:
         """Jp / c_g [s] of the lock margin, from ``plant``."""

@@ -34,7 +34,7 @@ from concurrent.futures import TimeoutError as FutureTimeout
 
 import numpy as np
 
-from gyropto_ros.control.identify import IDENTIFIED_RANGE
+from gyropto_ros.control.identify import in_identified_range
 from gyropto_ros.control.identify_float import FloatIdentifier
 from gyropto_ros.metrics import SYNC_TOLERANCE, SYNC_WINDOW, sync_mask
 from gyropto_ros.model.dynamics import GyroptoModel
@@ -519,7 +519,7 @@ class Planner:
             # the coupling driver's gain, the ratio of the two Jp (a diagnostic whatever the fit)
             self.driver_gain = math.nan if flywheel is None else flywheel / plant[0]
             float_inertia = self.float.inertia(min_time) if fit == "inertia" else joint_inertia
-            if fit == "joint_driver" and IDENTIFIED_RANGE[0] <= self.driver_gain <= IDENTIFIED_RANGE[1]:
+            if fit == "joint_driver" and in_identified_range(self.driver_gain):
                 driver_gain = self.driver_gain
         return Request(float(stamp), self.observer.state(), float(command), float(held), float(delay),
                        (float(plant[0]), float(plant[1]), float(float_inertia), float(driver_gain)),
@@ -599,25 +599,18 @@ class Planner:
         omega0 = r.omega0 if r.record is None else peak_frequency(r.record, self.preview.sample_period)
         if not omega0 > 0.0:
             return None
-        gain = r.plant[3] if len(r.plant) > 3 else 1.0  # the coupling driver's: applied c_c = gain × command
-        float_inertia = r.plant[2] if len(r.plant) > 2 else self.model.device.inertia_float
+        flywheel_polar, generator_cg, float_inertia, gain = r.plant  # gain: applied c_c = gain × command
         history_t, history_v = r.history
         # the prediction's output period: the measurements' mean period over the ring-speed history
         period = max((history_t[-1] - history_t[0]) / max(len(history_t) - 1, 1), 1e-3)
         n_sub = max(1, int(math.ceil(period / self.step - 1e-9)))
         periods = max(1, int(math.ceil(r.horizon / period - 1e-9)))
-        scores = []
-        for factor in r.ensemble:
-            plant = (gain * r.plant[0], gain * r.plant[1]) + ((factor * float_inertia,) if factor != 1.0 else
-                                                               tuple(r.plant[2:3]))
-            scores.append(score_candidates(
-                self.model_for(plant), self.filter, r.elevation, r.stamp, r.state, period, n_sub, periods,
-                gain * r.command, gain * r.held, [gain * c for c in r.candidates], int(round(r.delay / period)),
-                max(1, int(round(SLEW_STEP / period))), gain * r.rate_max * SLEW_STEP, r.history, omega0))
-        if len(scores) == 1:
-            shares, energies = scores[0]
-        else:
-            shares, energies = (tuple(np.mean([s[k] for s in scores], axis=0).tolist()) for k in (0, 1))
+        scores = [score_candidates(
+            self.model_for((gain * flywheel_polar, gain * generator_cg, factor * float_inertia)), self.filter,
+            r.elevation, r.stamp, r.state, period, n_sub, periods, gain * r.command, gain * r.held,
+            [gain * c for c in r.candidates], int(round(r.delay / period)), max(1, int(round(SLEW_STEP / period))),
+            gain * r.rate_max * SLEW_STEP, r.history, omega0) for factor in r.ensemble]
+        shares, energies = (tuple(np.mean([s[k] for s in scores], axis=0).tolist()) for k in (0, 1))  # over models
         scored = list(zip(shares, energies, r.candidates, strict=True))
         return Choice(r.stamp, float(pick(scored, slack=r.slack)), shares, energies, omega0, r.plant)
 
