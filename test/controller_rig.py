@@ -20,7 +20,8 @@ SAFE = 0.052  # coupling_cc_safe of config/controller.yaml
 class Rig:
     """The test's side of the contract: publishes joint_states, collects what the controller says."""
 
-    def __init__(self, context, joint_names=contract.JOINT_NAMES, command_topic=None, multi=False):
+    def __init__(self, context, joint_names=contract.JOINT_NAMES, command_topic=None, multi=False,
+                 watchdog_timeout=None):
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
 
@@ -38,6 +39,9 @@ class Rig:
         self.executor.add_node(self.node)
         self.command_topic = contract.absolute(command_topic or contract.CC_COMMAND)
         self.k = 0
+        self.watchdog_timeout = watchdog_timeout  # [s] the controller's, for tests that idle between locksteps
+        self.answered = 0  # len(commands) when the last lockstep ended
+        self.last_answer = None  # monotonic time the last lockstep of valid measurements ended
 
     def _on_command(self, value):
         self.commands.append(value)
@@ -67,8 +71,24 @@ class Rig:
         self.k += 1
         return msg
 
+    def settle(self):
+        """Take the command the controller's watchdog owes an idle rig before answers are counted again.
+
+        The controller commands the safe c_c once when no valid measurement arrived for ``watchdog_timeout``.
+        Lockstep counts commands: that one, sent at the deadline as a measurement goes out, or still queued here,
+        would be taken for the measurement's answer, and each later answer counted against the next measurement
+        (the last one arriving after the lockstep ended). So after an idle time of half the timeout or more, with
+        no command since the last lockstep, it is waited for: it comes at the deadline."""
+        if self.watchdog_timeout is None or self.last_answer is None or len(self.commands) > self.answered:
+            return
+        if time.monotonic() - self.last_answer < self.watchdog_timeout / 2:
+            return
+        assert self.spin(self.watchdog_timeout + 2.0, lambda: len(self.commands) > self.answered), (
+            f"no watchdog command after {time.monotonic() - self.last_answer:.2f} s without measurements")
+
     def lockstep(self, n, positions=None):
-        """Publish n measurements, each after the command for the previous one arrived."""
+        """Publish n measurements, each after the command for the previous one arrived (after ``settle``)."""
+        self.settle()
         for _ in range(n):
             expected = len(self.commands) + 1
             self.published.append(time.monotonic())
@@ -76,6 +96,9 @@ class Rig:
             assert self.spin(2.0, lambda e=expected: len(self.commands) >= e), (
                 f"no command for measurement {self.k} (got {len(self.commands)})")
             assert len(self.commands) == expected, f"measurement {self.k} answered more than once"
+        self.answered = len(self.commands)
+        if positions is None:  # rejected measurements do not feed the watchdog
+            self.last_answer = time.monotonic()
 
     def close(self):
         self.executor.remove_node(self.node)

@@ -2,6 +2,7 @@
 lifecycle, rig options."""
 
 import math
+import time
 
 import pytest
 from controller_rig import SAFE, Rig, seen
@@ -9,6 +10,7 @@ from controller_rig import SAFE, Rig, seen
 from gyropto_ros.io.processes import interrupt, ros_arguments, start
 
 pytestmark = pytest.mark.ros
+WATCHDOG_TIMEOUT = 0.5  # [s] the module's controller's
 
 
 @pytest.fixture(scope="module")
@@ -23,10 +25,10 @@ def controller(context, tmp_path_factory):
     # that stalls this process for ~100 ms would otherwise (rightly) trip the 0.1 s watchdog in between
     proc = start("controller_node", *ros_arguments({"coupling_cc_nominal": 0.1, "coupling_cc_rate_max": 1.0,
                                                           "law_speed_exponent": 0.0, "law_deficit_gain": 0.0,
-                                                          "watchdog_timeout": 0.5}),
+                                                          "watchdog_timeout": WATCHDOG_TIMEOUT}),
                  log_dir=log)
     assert seen(context, proc), (log / "controller_node.log").read_text()
-    rig = Rig(context)
+    rig = Rig(context, watchdog_timeout=WATCHDOG_TIMEOUT)
     assert rig.wait_connected(), "controller_node never subscribed joint_states"
     rig.spin(0.5)
     yield proc, rig, log
@@ -59,6 +61,7 @@ def test_answers_each_measurement_exactly_once_with_command_and_estimate(control
 
 def test_nan_measurement_is_answered_rejected_and_counted(controller):
     _, rig, _ = controller
+    rig.settle()  # a stall since the last test: the watchdog's safe c_c is the command held
     before = len(rig.commands)
     held = rig.commands[-1]
     rig.lockstep(1, positions=[math.nan] * 5)
@@ -82,6 +85,19 @@ def test_stale_input_commands_safe_cc_and_says_so_on_diagnostics(controller):
     # resumes: the law ramps back from the safe value
     rig.lockstep(10)
     assert SAFE < rig.commands[-1] < 0.1
+
+
+def test_measurements_resuming_at_the_watchdog_deadline_are_each_answered_once(controller):
+    """The watchdog's safe c_c comes once, before the answers: a rig whose measurements resume as the deadline
+    passes, with that command still unread, counts it apart from them."""
+    _, rig, _ = controller
+    rig.lockstep(20)
+    n = len(rig.commands)
+    time.sleep(WATCHDOG_TIMEOUT + 0.05)  # idle, reading nothing: the watchdog's command waits unread, or is late
+    rig.lockstep(5)
+    assert len(rig.commands) == n + 6 and rig.commands[n] == SAFE, "the safe c_c taken for an answer"
+    rig.spin(0.05)  # nothing more may come (shorter than the watchdog timeout)
+    assert len(rig.commands) == n + 6
 
 
 def call(rig, srv_type, name, request, timeout=5.0):
