@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -51,6 +52,25 @@ def score(rows: list[dict]) -> float:
     cases = dict.fromkeys(r["case"] for r in rows)
     return float(sum(np.mean([r["retention"] for r in rows if r["case"] == c])
                      + np.mean([r["net_power"] for r in rows if r["case"] == c]) / POWER_SCALE for c in cases))
+
+
+def paired_difference(rows: list[dict], base: str, other: str) -> tuple[float, float, int]:
+    """(score of ``other`` − score of ``base``, its standard error, the number of seas): the two variants' runs
+    are paired by sea. With every case on the same seas the score is the mean over the seas of each sea's
+    Σ_cases (retention + net power / POWER_SCALE), so the difference is the mean of the seas' differences d, and
+    its standard error is std(d) / √n: the noise a variant's gain must stand out of."""
+    def per_sea(name):
+        out: dict = {}
+        for r in rows:
+            if r["variant"] == name:
+                out[r["sea"]] = out.get(r["sea"], 0.0) + r["retention"] + r["net_power"] / POWER_SCALE
+        return out
+
+    a, b = per_sea(base), per_sea(other)
+    if set(a) != set(b):
+        raise ValueError(f"variants {base!r} and {other!r} were not run on the same seas")
+    d = np.array([b[s] - a[s] for s in sorted(a)])
+    return float(np.mean(d)), float(np.std(d, ddof=1) / np.sqrt(d.size)) if d.size > 1 else math.nan, int(d.size)
 
 
 def run_jobs(job, items: list, workers: int, label: str) -> list:
@@ -115,6 +135,9 @@ def main(argv=None) -> int:
         margin = float(np.median([lever * r["tilt_rms"] for r in mine if r["case"] == args.cases[0]]))
         summary.append({"variant": name, "overrides": [list(o) for o in overrides], "cases": per_case,
                         "score": score(mine), "median_margin_s": margin})
+    for s in summary[1:]:  # against the first variant, paired by sea
+        delta, se, n = paired_difference(rows, summary[0]["variant"], s["variant"])
+        s["difference"] = {"against": summary[0]["variant"], "delta": delta, "standard_error": se, "seas": n}
     result = {"script": "tune_law", "duration": args.duration, "seas": "tuning", "cases": args.cases,
               "seconds": time.monotonic() - t0, "variants": summary, "runs": rows}
     args.out.parent.mkdir(parents=True, exist_ok=True)
@@ -126,6 +149,10 @@ def main(argv=None) -> int:
     for s in summary:
         cells = [f"{v['retention']:.3f} / {v['net_power']:.2f} / {v['mean_cc']:.4f}" for v in s["cases"].values()]
         print(f"| {s['variant']} | " + " | ".join(cells) + f" | {s['score']:.3f} | {s['median_margin_s']:.1f} |")
+    for s in summary[1:]:
+        d = s["difference"]
+        print(f"{s['variant']} − {d['against']}: {d['delta']:+.3f} ± {d['standard_error']:.3f} (standard error, "
+              f"paired over {d['seas']} seas)")
     best = max(summary, key=lambda s: s["score"])
     print(f"\nhighest score: {best['variant']} ({best['score']:.3f})")
     return 0
