@@ -10,6 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from gyropto_ros import levels
 from gyropto_ros.control import Controller, load_controller_config
 from gyropto_ros.control.predict import (
     CANDIDATES,
@@ -357,6 +358,34 @@ def test_with_the_preview_the_controller_commands_the_choices_within_its_limits(
     plant_, spectrum, t, states = run()
     core.on_measurement(t[-1] + 5.0, measured(plant.model, states[-1]), 0.01)
     assert core.planner.choice is None and not core.planner.observer.ready
+
+
+def test_a_driver_gain_estimate_off_1_by_more_than_the_tolerance_warns_while_tracking():
+    plant, _, t, states = run()
+    core, _ = controller_commands(plant.model, wave=True, duration=29.0)
+    assert core.config.law_driver_gain_tolerance == 0.0  # the configuration's: never
+    tolerance = 0.15
+    core.reconfigure(core.config.replace(law_driver_gain_tolerance=tolerance))
+
+    def diagnostics_with(gain, k):
+        core.planner.driver_gain = gain
+        core.on_measurement(t[k], measured(plant.model, states[k]), 0.01)
+        level, message, values = core.diagnostics()
+        assert values["mode"] == "tracking"
+        assert values["law_plan_driver_gain_estimate"] == gain or math.isnan(gain)
+        return level, message
+
+    k = int(29.0 / PERIOD)  # the measurements after those given
+    for gain in (math.nan, 1.0, 1.0 + 0.9 * tolerance, 1.0 - 0.9 * tolerance):
+        assert diagnostics_with(gain, k) == (levels.OK, f"tracking: c_c {core.command:.4g} N m s")
+        k += 1
+    for gain in (1.0 + 1.1 * tolerance, 1.0 - 1.1 * tolerance, 1.25):
+        level, message = diagnostics_with(gain, k)
+        k += 1
+        assert level == levels.WARN and f"the coupling driver's gain reads {gain:.3g}" in message
+        assert "check the driver's calibration" in message
+    core.reconfigure(core.config.replace(law_driver_gain_tolerance=0.0))  # 0: never
+    assert diagnostics_with(1.25, k)[0] == levels.OK
 
 
 def test_the_time_a_choice_takes_is_not_counted_as_the_measurements_silence(monkeypatch):

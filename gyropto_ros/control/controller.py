@@ -398,11 +398,25 @@ class Controller:
         self.last_reset_reason = reason
 
     def _level(self) -> int:
+        if self.mode is Mode.TRACKING and self._driver_gain_off() is not None:
+            return levels.WARN
         return LEVELS[self.mode]
+
+    def _driver_gain_off(self) -> float | None:
+        """The coupling driver's gain estimate when it is off 1 by more than ``law_driver_gain_tolerance`` (a
+        driver that applies another c_c than commanded), else None."""
+        tolerance = self.config.law_driver_gain_tolerance
+        gain = self.law.state.terms.get("plan_driver_gain_estimate", math.nan)
+        return gain if tolerance > 0.0 and math.isfinite(gain) and abs(gain - 1.0) > tolerance else None
 
     def _message(self) -> str:
         cc = f"c_c {self.command:.4g} N m s"
         if self.mode is Mode.TRACKING:
+            gain = self._driver_gain_off()
+            if gain is not None:
+                return (f"tracking: {cc}; the coupling driver's gain reads {gain:.3g} (the float's Jp against the "
+                        f"flywheel's; off 1 by more than {self.config.law_driver_gain_tolerance:g}): check the "
+                        "driver's calibration")
             return f"tracking: {cc}"
         if self.mode is Mode.WAITING:
             return f"waiting for measurements: safe {cc}"
