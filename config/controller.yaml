@@ -42,7 +42,7 @@
                                      #     model (needs the wave preview); 0 = off (the device file's float)
     law_identify_float_fit: inertia  # J1 alone | joint (J1 and the gyroscopic moment's Jp) | joint_driver
     law_driver_gain_tolerance: 0.0   # warn when the driver's gain estimate is off 1 by more; 0 = never. Off: with
-                                     #     encoder noise x 3 a sound driver reads up to 1.28 (docs/rig.md), so set it
+                                     #     encoder noise x 3 a sound driver reads up to 1.39 (docs/rig.md), so set it
                                      #     on a rig once its own scatter is seen (0.15 in the batch twin's encoders)
     law_plan_every: 4.0              # [s] predictive mode (needs wave/elevation ≥ horizon + 2.1 s ahead): a choice of
                                      #     c_c this often; 0 = off. 4 s with the horizon below: docs/control.md §2
