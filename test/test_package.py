@@ -93,7 +93,8 @@ def imports(folder: str) -> dict[str, dict[str, bool]]:
     import sys
 
     found: dict[str, dict[str, bool]] = {}
-    local = {p.stem for p in (ROOT / folder).glob("*.py")} | {"gyropto_ros"}
+    # the folder's own modules, the package, and the repository's scripts (their tests import them by path)
+    local = {p.stem for f in (folder, "scripts") for p in (ROOT / f).glob("*.py")} | {"gyropto_ros"}
     for path in sorted((ROOT / folder).rglob("*.py")):
         tree = ast.parse(path.read_text(encoding="utf-8"))
         top = {id(n) for n in tree.body}
