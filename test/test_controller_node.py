@@ -27,10 +27,14 @@ def controller(context, tmp_path_factory):
                                                           "law_speed_exponent": 0.0, "law_deficit_gain": 0.0,
                                                           "watchdog_timeout": WATCHDOG_TIMEOUT}),
                  log_dir=log)
-    assert seen(context, proc), (log / "controller_node.log").read_text()
-    rig = Rig(context, watchdog_timeout=WATCHDOG_TIMEOUT)
-    assert rig.wait_connected(), "controller_node never subscribed joint_states"
-    rig.spin(0.5)
+    try:
+        assert seen(context, proc), (log / "controller_node.log").read_text()
+        rig = Rig(context, watchdog_timeout=WATCHDOG_TIMEOUT)
+        assert rig.wait_connected(), "controller_node never subscribed joint_states"
+        rig.spin(0.5)
+    except BaseException:  # the node must not outlive a set-up that failed (it would answer later tests' rigs)
+        interrupt(proc)
+        raise
     yield proc, rig, log
     rig.close()
     code, seconds = interrupt(proc)
@@ -207,16 +211,18 @@ def test_rig_options_renamed_joints_and_float64_multi_array_commands(context, tm
     topic = "/coupling_controller/commands"
     proc = start("controller_node", *ros_arguments({"joint_names": names, "command_output": "float64_multi_array",
                                                      "command_topic": topic}), log_dir=tmp_path)
-    assert seen(context, proc), (tmp_path / "controller_node.log").read_text()
-    rig = Rig(context, joint_names=names, command_topic=topic, multi=True)
+    rig = None
     try:
+        assert seen(context, proc), (tmp_path / "controller_node.log").read_text()
+        rig = Rig(context, joint_names=names, command_topic=topic, multi=True)
         assert rig.wait_connected()
         rig.spin(0.5)
         rig.lockstep(200)
         assert len(rig.commands) == 200 and rig.commands[0] == pytest.approx(SAFE, abs=0.003)
         assert rig.estimates[-1].velocity[0] == pytest.approx(-70.0, abs=0.5)  # joints found by their names
     finally:
-        rig.close()
+        if rig is not None:
+            rig.close()
         code, _ = interrupt(proc)
     assert code == 0
 

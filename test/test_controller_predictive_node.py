@@ -28,11 +28,12 @@ def test_with_a_wave_preview_the_predictive_mode_chooses_from_the_candidates(con
     proc = start("controller_node", *ros_arguments({"plan_device_file": "gyropto.yaml", "law_plan_horizon": 4.0,
                                                      "law_plan_peak_frequency": 70.0 / 22.54,
                                                      "watchdog_timeout": 0.5}), log_dir=tmp_path)
-    assert seen(context, proc), (tmp_path / "controller_node.log").read_text()
-    rig = Rig(context)
-    waves = rig.node.create_publisher(PointStamped, contract.WAVE_ELEVATION,
-                                      contract.publisher_qos(contract.WAVE_ELEVATION))
+    rig = None
     try:
+        assert seen(context, proc), (tmp_path / "controller_node.log").read_text()
+        rig = Rig(context)
+        waves = rig.node.create_publisher(PointStamped, contract.WAVE_ELEVATION,
+                                          contract.publisher_qos(contract.WAVE_ELEVATION))
         # the node compiles the mode's kernels before it configures (≈ 10 s on a cold numba cache, as in a fresh
         # clone; longer under load), so its topics come that much later than its name in the graph
         assert rig.wait_connected(60.0) and rig.spin(10.0, lambda: waves.get_subscription_count() > 0)
@@ -52,6 +53,7 @@ def test_with_a_wave_preview_the_predictive_mode_chooses_from_the_candidates(con
 
         assert rig.spin(5.0, chose), rig.diagnostics[-1:]
     finally:
-        rig.close()
+        if rig is not None:
+            rig.close()
         code, _ = interrupt(proc)
     assert code == 0, (tmp_path / "controller_node.log").read_text()
