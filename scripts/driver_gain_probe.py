@@ -58,15 +58,16 @@ def summarise(rows: list[dict], cases, tolerances, after: float) -> dict:
     1 by more than it and the runs with any."""
     out = {}
     for c in cases:
-        runs = [[g for t, g, mode in r["samples"] if t >= after and mode == "tracking" and math.isfinite(g)]
+        runs = [np.array([g for t, g, mode in r["samples"] if t >= after and mode == "tracking" and math.isfinite(g)])
                 for r in rows if r["case"] == c]
-        every = np.array([g for run in runs for g in run])
+        offs = [np.abs(run - 1.0) for run in runs]  # each run's judged samples' distance from 1
+        every = np.concatenate(offs) if offs else np.empty(0)
         entry = {"runs": len(runs), "samples": int(every.size),
-                 "percentiles": [float(x) for x in np.percentile(every, (5, 50, 95))] if every.size else None}
+                 "percentiles": [float(x) for x in np.percentile(np.concatenate(runs), (5, 50, 95))]
+                 if every.size else None}
         for tol in tolerances:
-            off = np.abs(every - 1.0) > tol
-            entry[f"{tol:g}"] = {"share": float(np.mean(off)) if every.size else math.nan,
-                                 "runs_warned": sum(bool(np.any(np.abs(np.array(run) - 1.0) > tol)) for run in runs)}
+            entry[f"{tol:g}"] = {"share": float(np.mean(every > tol)) if every.size else math.nan,
+                                 "runs_warned": sum(bool(np.any(o > tol)) for o in offs)}
         out[c] = entry
     return out
 
