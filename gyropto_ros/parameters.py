@@ -191,8 +191,8 @@ CONTROLLER = (
           choices=("inertia", "joint", "joint_driver"), dynamic=True),
     Param("law_driver_gain_tolerance", "the diagnostics warn (WARN while tracking, the estimate named) when the "
           "float's identification reads the coupling driver's gain (the ratio of the float's Jp to the "
-          "flywheel's, law_plan_driver_gain_estimate) further from 1 than this: a driver that applies another "
-          "c_c than it is commanded; 0: never", ge=0, le=1, dynamic=True),
+          "flywheel's, law_plan_driver_gain_estimate) further from 1 than this, until it is back within 0.8 x "
+          "this: a driver that applies another c_c than it is commanded; 0: never", ge=0, le=1, dynamic=True),
     Param("law_plan_every", "predictive mode: a new choice of c_c this often, from the device model run "
           "law_plan_horizon ahead on the wave preview (wave/elevation); 0: off (the law alone)", "s", ge=0, le=60,
           dynamic=True),

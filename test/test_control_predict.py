@@ -383,9 +383,19 @@ def test_a_driver_gain_estimate_off_1_by_more_than_the_tolerance_warns_while_tra
         level, message = diagnostics_with(gain, k)
         k += 1
         assert level == levels.WARN and f"the coupling driver's gain reads {gain:.3g}" in message
+        assert "warned beyond 1 ± 0.15, cleared within 1 ± 0.12" in message
         assert "check the driver's calibration" in message
-    core.reconfigure(core.config.replace(law_driver_gain_tolerance=0.0))  # 0: never
-    assert diagnostics_with(1.25, k)[0] == levels.OK
+    # the deadband: a warning holds until the estimate is back within 0.8 × the tolerance, then a reading inside
+    # the tolerance does not set it again
+    for gain, warned in ((1.0 + 0.9 * tolerance, True), (1.0 - 0.85 * tolerance, True), (1.0 + 0.75 * tolerance, False),
+                         (1.0 + 0.9 * tolerance, False), (1.0 - 1.1 * tolerance, True), (math.nan, False),
+                         (1.0 - 0.9 * tolerance, False)):
+        assert diagnostics_with(gain, k)[0] == (levels.WARN if warned else levels.OK), gain
+        k += 1
+    diagnostics_with(1.25, k)
+    core.reconfigure(core.config.replace(law_driver_gain_tolerance=0.0))  # 0: never, at once
+    assert core.diagnostics()[0] == levels.OK
+    assert diagnostics_with(1.25, k + 1)[0] == levels.OK
 
 
 def test_the_time_a_choice_takes_is_not_counted_as_the_measurements_silence(monkeypatch):

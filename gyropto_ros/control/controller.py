@@ -58,6 +58,7 @@ class Mode(str, Enum):
     STALE = "stale"  # measurements stopped: the safe c_c
 
 
+DRIVER_GAIN_DEADBAND = 0.8  # a driver-gain warning clears once the estimate is back within this share of the tolerance
 LEVELS = {Mode.WAITING: levels.WARN, Mode.TRACKING: levels.OK, Mode.HOLDING: levels.WARN, Mode.FAULT: levels.ERROR,
           Mode.STALE: levels.STALE}
 
@@ -104,6 +105,7 @@ class Controller:
         self.watchdog = Watchdog(config)
         self.counters = Counters()
         self.command = config.coupling_cc_safe
+        self.driver_gain_warned = False  # the driver-gain warning's latch (``_update_driver_gain_warning``)
         self.last_stamp: float | None = None
         self.last_arrival: float | None = None  # of the last accepted measurement
         self.last_command_time: float | None = None  # arrival clock of the last command output
@@ -232,6 +234,7 @@ class Controller:
         terms["plan_float_failures"] = planner.float_failures
         terms["plan_float_last_failure"] = planner.last_float_failure
         terms["plan_driver_gain_estimate"] = planner.driver_gain
+        self._update_driver_gain_warning(planner.driver_gain)
         if choice is None:
             return target
         terms["plan_omega0"] = choice.omega0
@@ -402,21 +405,32 @@ class Controller:
             return levels.WARN
         return LEVELS[self.mode]
 
-    def _driver_gain_off(self) -> float | None:
-        """The coupling driver's gain estimate when it is off 1 by more than ``law_driver_gain_tolerance`` (a
-        driver that applies another c_c than commanded), else None."""
+    def _update_driver_gain_warning(self, gain: float) -> None:
+        """The latch of the driver-gain warning, at each measurement the planner sees: set when the estimate is off 1
+        by more than ``law_driver_gain_tolerance``, cleared when it is back within ``DRIVER_GAIN_DEADBAND`` × the
+        tolerance (an estimate near the tolerance does not make the warning come and go with each choice), and
+        clear without an estimate or with the tolerance 0."""
         tolerance = self.config.law_driver_gain_tolerance
-        gain = self.law.state.terms.get("plan_driver_gain_estimate", math.nan)
-        return gain if tolerance > 0.0 and math.isfinite(gain) and abs(gain - 1.0) > tolerance else None
+        off = abs(gain - 1.0) if math.isfinite(gain) else 0.0
+        limit = DRIVER_GAIN_DEADBAND * tolerance if self.driver_gain_warned else tolerance
+        self.driver_gain_warned = tolerance > 0.0 and off > limit
+
+    def _driver_gain_off(self) -> float | None:
+        """The coupling driver's gain estimate while its warning holds (a driver that applies another c_c than
+        commanded), else None."""
+        if not (self.driver_gain_warned and self.config.law_driver_gain_tolerance > 0.0):
+            return None
+        return self.law.state.terms.get("plan_driver_gain_estimate", math.nan)
 
     def _message(self) -> str:
         cc = f"c_c {self.command:.4g} N m s"
         if self.mode is Mode.TRACKING:
             gain = self._driver_gain_off()
             if gain is not None:
+                tolerance = self.config.law_driver_gain_tolerance
                 return (f"tracking: {cc}; the coupling driver's gain reads {gain:.3g} (the float's Jp against the "
-                        f"flywheel's; off 1 by more than {self.config.law_driver_gain_tolerance:g}): check the "
-                        "driver's calibration")
+                        f"flywheel's; warned beyond 1 ± {tolerance:g}, cleared within 1 ± "
+                        f"{DRIVER_GAIN_DEADBAND * tolerance:.3g}): check the driver's calibration")
             return f"tracking: {cc}"
         if self.mode is Mode.WAITING:
             return f"waiting for measurements: safe {cc}"
