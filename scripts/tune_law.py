@@ -2,13 +2,18 @@
 cases, scored by one rule fixed before the runs.
 
     python scripts/tune_law.py --variant base --variant "margin2:law_margin_exponent=2,law_margin_reference=23" \
-        [--cases nominal "Jp -20 %"] [--duration 120] [--workers 2] [--out log/tune_law.json]
+        [--cases nominal "Jp -20 %"] [--duration 120] [--workers 2] [--out log/tune_law.json] \
+        [--seeds 1 2] [--merge log/earlier_tune_law.json]
 
 Each ``--variant`` is ``NAME`` or ``NAME:KEY=VALUE,KEY=VALUE`` (controller parameters, as ``gyropto evaluate
 --set``). Tuning seas only (``jobs.evaluate.tuning_seas``): the held-out seas never choose a gain. The score
 of a variant is the sum over the cases of (mean retention + mean net power / 4 W), the rule docs/control.md §2
 states. Prints one JSON line, then a table per variant and case, with the median lock margin ``Jp · RMS tilt /
 c_g`` [s] of its runs (the controller's own Jp and c_g: the reference the margin factor needs).
+
+``--seeds`` runs the tuning grid with other seeds (a larger tuning set: no held-out seed is accepted), and
+``--merge`` (repeatable) adds the runs of earlier ``tune_law`` JSONs of the same variants, cases and duration on
+other seeds, so that the scores and the paired differences are taken over all the seas.
 """
 
 from __future__ import annotations
@@ -91,16 +96,22 @@ def case_means(rows: list[dict], cases) -> dict:
     return {c: {k: float(np.mean([r[k] for r in rows if r["case"] == c])) for k in keys} for c in cases}
 
 
-def tuning_arguments(doc: str, out: str, argv=None) -> tuple[argparse.ArgumentParser, argparse.Namespace, dict]:
+def tuning_arguments(doc: str, out: str, argv=None, seeds: bool = False
+                     ) -> tuple[argparse.ArgumentParser, argparse.Namespace, dict]:
     """The options of a variants-on-the-tuning-seas script (``--variant``, ``--cases``, ``--duration``,
-    ``--workers``, ``--out``, default ``out``): (the parser, its arguments, the cases by name); an unknown case
-    is the parser's error."""
+    ``--workers``, ``--out``, default ``out``; with ``seeds``, ``--seeds`` and ``--merge`` too): (the parser, its
+    arguments, the cases by name); an unknown case is the parser's error."""
     p = argparse.ArgumentParser(description=doc, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--variant", action="append", required=True, help="NAME[:KEY=VALUE,...] (repeat)")
     p.add_argument("--cases", nargs="+", default=["nominal", "Jp -20 %"])
     p.add_argument("--duration", type=float, default=120.0)
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", type=Path, default=Path(out))
+    if seeds:
+        p.add_argument("--seeds", type=int, nargs="+", default=list(evaluate.TUNING_SEEDS),
+                       help="the tuning grid's seeds (default: the protocol's)")
+        p.add_argument("--merge", type=Path, action="append", default=[],
+                       help="an earlier tune_law JSON with runs of these variants on other seeds (repeat)")
     args = p.parse_args(argv)
     names = {c.name: c for c in evaluate.CASES}
     bad = [c for c in args.cases if c not in names]
@@ -109,8 +120,37 @@ def tuning_arguments(doc: str, out: str, argv=None) -> tuple[argparse.ArgumentPa
     return p, args, names
 
 
+def merged_runs(paths, variants: list, cases, duration: float, seas) -> list[dict]:
+    """The runs of ``variants`` ((name, overrides) pairs) and ``cases`` in the ``tune_law`` JSONs ``paths``: each
+    file of the same duration, with the cases, and with each of those variants it has under the same overrides;
+    together every variant and case on the same seas, none twice, and none of ``seas`` among them."""
+    wanted = dict(variants)
+    runs = []
+    for path in paths:
+        earlier = json.loads(Path(path).read_text())
+        if earlier.get("script") != "tune_law" or earlier["duration"] != duration:
+            raise ValueError(f"{path}: not a tune_law run of {duration:g} s")
+        missing = [c for c in cases if c not in earlier["cases"]]
+        if missing:
+            raise ValueError(f"{path}: case(s) {missing} not there")
+        for v in earlier["variants"]:
+            if v["variant"] in wanted and [tuple(o) for o in v["overrides"]] != list(wanted[v["variant"]]):
+                raise ValueError(f"{path}: variant {v['variant']!r} has the overrides {v['overrides']}")
+        runs += [r for r in earlier["runs"] if r["variant"] in wanted and r["case"] in cases]
+    their: dict = {(n, c): [] for n in wanted for c in cases}
+    for r in runs:
+        their[r["variant"], r["case"]].append(r["sea"])
+    sets = {frozenset(v) for v in their.values()}
+    if len(sets) != 1 or any(len(v) != len(set(v)) for v in their.values()) or not runs:
+        raise ValueError("the variants and cases are not each there once on the same seas")
+    shared = set(next(iter(sets))) & {s.label for s in seas}
+    if shared:
+        raise ValueError(f"seas of this run are there already: {sorted(shared)}")
+    return runs
+
+
 def main(argv=None) -> int:
-    p, args, names = tuning_arguments(__doc__, "log/tune_law.json", argv)
+    p, args, names = tuning_arguments(__doc__, "log/tune_law.json", argv, seeds=True)
     try:
         variants = [parse_variant(v) for v in args.variant]
     except ValueError as e:
@@ -123,10 +163,17 @@ def main(argv=None) -> int:
             config.replace(**dict(overrides))
         except Exception as e:  # a bad key or value: refuse before any run
             p.error(f"variant {overrides}: {e}")
-    items = [(n, o, names[c], s, args.duration) for n, o in variants for c in args.cases
-             for s in evaluate.tuning_seas()]
+    seas = evaluate.tuning_seas(tuple(dict.fromkeys(args.seeds)))
+    clash = evaluate.check_disjoint(seas, evaluate.held_out_seas())
+    if clash:
+        p.error(f"--seeds {args.seeds}: not disjoint from the held-out seas ({'; '.join(clash)})")
+    try:
+        earlier = merged_runs(args.merge, variants, args.cases, args.duration, seas) if args.merge else []
+    except (OSError, ValueError, KeyError) as e:
+        p.error(f"--merge {args.merge}: {e}")
+    items = [(n, o, names[c], s, args.duration) for n, o in variants for c in args.cases for s in seas]
     t0 = time.monotonic()
-    rows = run_jobs(_job, items, args.workers, "tune_law")
+    rows = earlier + run_jobs(_job, items, args.workers, "tune_law")
     lever = config.inertia_flywheel_polar / config.generator_cg
     summary = []
     for name, overrides in variants:
@@ -138,7 +185,8 @@ def main(argv=None) -> int:
     for s in summary[1:]:  # against the first variant, paired by sea
         delta, se, n = paired_difference(rows, summary[0]["variant"], s["variant"])
         s["difference"] = {"against": summary[0]["variant"], "delta": delta, "standard_error": se, "seas": n}
-    result = {"script": "tune_law", "duration": args.duration, "seas": "tuning", "cases": args.cases,
+    result = {"script": "tune_law", "duration": args.duration, "seas": "tuning", "seeds": args.seeds,
+              "merged": [str(m) for m in args.merge], "cases": args.cases,
               "seconds": time.monotonic() - t0, "variants": summary, "runs": rows}
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(result, indent=1))

@@ -1,5 +1,6 @@
 """scripts/tune_law.py: the score and the paired difference a variant's gain is judged by."""
 
+import json
 import math
 import sys
 from pathlib import Path
@@ -10,6 +11,8 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
 
 import tune_law  # noqa: E402
+
+from gyropto_ros.jobs.evaluate import Sea  # noqa: E402
 
 
 def rows(variant, values):
@@ -42,3 +45,60 @@ def test_variants_on_different_seas_cannot_be_paired():
     one = rows("base", {("nominal", "a"): (0.9, 5.0)}) + rows("other", {("nominal", "a"): (0.8, 5.0)})
     delta, se, n = tune_law.paired_difference(one, "base", "other")
     assert delta == pytest.approx(-0.1) and math.isnan(se) and n == 1
+
+
+def earlier_run(tmp_path, name="earlier.json", duration=120.0, overrides=(("k", 1.0),), seas=("a", "b")):
+    """A tune_law JSON of variants "base" and "x" (``overrides``) in case "nominal" on ``seas``."""
+    runs = (rows("base", {("nominal", s): (0.9, 5.0) for s in seas})
+            + rows("x", {("nominal", s): (0.8, 6.0) for s in seas}))
+    path = tmp_path / name
+    path.write_text(json.dumps({"script": "tune_law", "duration": duration, "cases": ["nominal"], "runs": runs,
+                                "variants": [{"variant": "base", "overrides": []},
+                                             {"variant": "x", "overrides": [list(o) for o in overrides]}]}))
+    return path
+
+
+VARIANTS = [("base", ()), ("x", (("k", 1.0),))]
+
+
+def test_an_earlier_runs_seas_join_this_ones(tmp_path):
+    seas = [Sea(0.35, 1.7, 3)]  # this run's: not in the earlier file
+    runs = tune_law.merged_runs([earlier_run(tmp_path)], VARIANTS, ["nominal"], 120.0, seas)
+    assert sorted((r["variant"], r["sea"]) for r in runs) == [("base", "a"), ("base", "b"), ("x", "a"), ("x", "b")]
+    # two files may hold the variants between them, on the same seas
+    base_only = json.loads(earlier_run(tmp_path).read_text())
+    base_only["runs"] = [r for r in base_only["runs"] if r["variant"] == "base"]
+    x_only = json.loads(earlier_run(tmp_path).read_text())
+    x_only["runs"] = [r for r in x_only["runs"] if r["variant"] == "x"]
+    (tmp_path / "b.json").write_text(json.dumps(base_only))
+    (tmp_path / "x.json").write_text(json.dumps(x_only))
+    assert len(tune_law.merged_runs([tmp_path / "b.json", tmp_path / "x.json"], VARIANTS, ["nominal"], 120.0,
+                                    seas)) == 4
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"duration": 240.0}, "not a tune_law run of 120 s"),
+    ({"overrides": (("k", 2.0),)}, "has the overrides"),
+    ({"seas": ("a", "Hs 0.35 Tp 1.7 s3")}, "there already"),
+])
+def test_an_earlier_run_that_does_not_match_is_refused(tmp_path, change, message):
+    path = earlier_run(tmp_path, **change)
+    with pytest.raises(ValueError, match=message):
+        tune_law.merged_runs([path], VARIANTS, ["nominal"], 120.0, [Sea(0.35, 1.7, 3)])
+
+
+def test_an_earlier_run_missing_a_variants_sea_is_refused(tmp_path):
+    path = earlier_run(tmp_path)
+    data = json.loads(path.read_text())
+    data["runs"] = [r for r in data["runs"] if (r["variant"], r["sea"]) != ("x", "b")]
+    path.write_text(json.dumps(data))
+    with pytest.raises(ValueError, match="not each there once on the same seas"):
+        tune_law.merged_runs([path], VARIANTS, ["nominal"], 120.0, [Sea(0.35, 1.7, 3)])
+    with pytest.raises(ValueError, match="not each there once on the same seas"):  # the same file twice
+        tune_law.merged_runs([earlier_run(tmp_path), earlier_run(tmp_path)], VARIANTS, ["nominal"], 120.0, [])
+
+
+def test_held_out_seeds_are_refused_as_tuning_seeds(capsys):
+    with pytest.raises(SystemExit):
+        tune_law.main(["--variant", "base", "--cases", "nominal", "--seeds", "3", "301"])
+    assert "not disjoint from the held-out seas" in capsys.readouterr().err

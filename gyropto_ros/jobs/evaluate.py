@@ -102,8 +102,11 @@ def held_out_seas() -> list[Sea]:
             for i, hs in enumerate(HELD_OUT_HS) for j, tp in enumerate(HELD_OUT_TP)]
 
 
-def tuning_seas() -> list[Sea]:
-    return [Sea(hs, tp, s) for hs in TUNING_HS for tp in TUNING_TP for s in TUNING_SEEDS]
+def tuning_seas(seeds: tuple = TUNING_SEEDS) -> list[Sea]:
+    """The tuning grid (``TUNING_HS`` × ``TUNING_TP``), one sea per seed of ``seeds`` at each point: the protocol's
+    tuning seas with the default, a larger tuning set with more seeds (refused if a seed is held out:
+    ``check_disjoint``)."""
+    return [Sea(hs, tp, s) for hs in TUNING_HS for tp in TUNING_TP for s in seeds]
 
 
 def mismatch_seas() -> list[Sea]:
