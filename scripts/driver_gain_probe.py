@@ -27,7 +27,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from gyropto_ros.control import controller as controller_module  # noqa: E402
 from gyropto_ros.jobs import evaluate  # noqa: E402
-from tune_law import run_jobs  # noqa: E402
+from tune_law import known_cases, run_jobs  # noqa: E402
 
 SAMPLE_EVERY = 1.0  # [s] of the run between samples of the estimate
 _samples: list[tuple[float, float, str]] = []  # (t, estimate, mode) of the run under way in this process
@@ -83,10 +83,7 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", type=Path, default=Path("log/driver_gain_probe.json"))
     args = p.parse_args(argv)
-    names = {c.name: c for c in evaluate.CASES}
-    bad = [c for c in args.cases if c not in names]
-    if bad:
-        p.error(f"unknown case(s) {bad}; known: {', '.join(names)}")
+    names = known_cases(p, args.cases)
     if args.seas == "tuning":
         seas = evaluate.tuning_seas()
     else:

@@ -29,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from gyropto_ros.jobs import evaluate  # noqa: E402
 from gyropto_ros.metrics import sync_mask  # noqa: E402
-from tune_law import run_jobs  # noqa: E402
+from tune_law import known_cases, run_jobs  # noqa: E402
 
 
 def _job(item):
@@ -75,10 +75,7 @@ def main(argv=None) -> int:
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--out", type=Path, default=Path("log/run_length_probe.json"))
     args = p.parse_args(argv)
-    names = {c.name: c for c in evaluate.CASES}
-    bad = [c for c in args.cases if c not in names]
-    if bad:
-        p.error(f"unknown case(s) {bad}; known: {', '.join(names)}")
+    names = known_cases(p, args.cases)
     if not all(2 * evaluate.SKIP < c <= args.duration for c in args.cuts):
         p.error(f"every cut must be in ({2 * evaluate.SKIP:g}, --duration]")
     policies = [("law", 0.0)] + [("fixed", cc) for cc in evaluate.FIXED_SWEEP]

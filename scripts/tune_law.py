@@ -113,11 +113,17 @@ def tuning_arguments(doc: str, out: str, argv=None, seeds: bool = False
         p.add_argument("--merge", type=Path, action="append", default=[],
                        help="an earlier tune_law JSON with runs of these variants on other seeds (repeat)")
     args = p.parse_args(argv)
+    names = known_cases(p, args.cases)
+    return p, args, names
+
+
+def known_cases(p: argparse.ArgumentParser, wanted) -> dict:
+    """The protocol's cases by name; a name of ``wanted`` that is none of them is ``p``'s error."""
     names = {c.name: c for c in evaluate.CASES}
-    bad = [c for c in args.cases if c not in names]
+    bad = [c for c in wanted if c not in names]
     if bad:
         p.error(f"unknown case(s) {bad}; known: {', '.join(names)}")
-    return p, args, names
+    return names
 
 
 def merged_runs(paths, variants: list, cases, duration: float, seas) -> list[dict]:
