@@ -41,6 +41,7 @@
     law_identify_float_window: 1.0   # [s] online identification of the float's inertia for the predictive mode's
                                      #     model (needs the wave preview); 0 = off (the device file's float)
     law_identify_float_fit: inertia  # J1 alone | joint (J1 and the gyroscopic moment's Jp) | joint_driver
+                                     #     | joint_driver_warned (joint_driver while the driver-gain warning holds)
     law_driver_gain_tolerance: 0.0   # warn when the driver's gain estimate is off 1 by more; 0 = never. Off: with
                                      #     encoder noise x 3 a sound driver reads up to 1.39 (docs/rig.md), so set it
                                      #     on a rig once its own scatter is seen (0.15 in the batch twin's encoders)

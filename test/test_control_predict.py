@@ -329,6 +329,44 @@ def test_the_controller_gives_the_planner_its_float_fit_and_ensemble_from_the_co
     assert made[-1][2] == (0.98, 1.0, 1.02)
 
 
+def test_joint_driver_warned_fits_j1_alone_until_the_driver_gain_warning_holds(monkeypatch):
+    """``joint_driver_warned``: each choice's model takes the driver's gain only while the warning holds, which the
+    estimate of the choice before set."""
+    from gyropto_ros.control.identify_float import FloatIdentifier
+
+    seen, reading = [], {"gain": 1.0}
+    request = Planner.request
+
+    def recorded(self, stamp, *args, **kwargs):
+        r = request(self, stamp, *args, **kwargs)
+        if r is not None:
+            seen.append((kwargs["identify_float"][3], reading["gain"], r.plant[3]))
+        return r
+
+    def identified(self, min_time):  # the float's fit reads a flywheel reading["gain"] × the device file's
+        return self.configured, reading["gain"] * self.configured_flywheel
+
+    monkeypatch.setattr(Planner, "request", recorded)
+    monkeypatch.setattr(FloatIdentifier, "inertia_and_flywheel", identified)
+    plant, _, t, states = run()
+    core = Controller(plan_config().replace(law_identify_float_fit="joint_driver_warned",
+                                            law_driver_gain_tolerance=0.15), plan_model=plant.model)
+    sent = 0
+    for k in range(len(t)):
+        reading["gain"] = 1.3 if 10.0 <= t[k] < 20.0 else 1.0
+        sent = feed_preview(core, sent, t[k] + 12.0)
+        core.on_measurement(t[k], measured(plant.model, states[k]), 0.01)
+    fits = [fit for fit, _, _ in seen]
+    assert "joint_driver" in fits and fits.index("joint_driver") > 1 and fits[-1] == "inertia"
+    for (fit, gain, in_model), (_, before, _) in zip(seen[1:], seen, strict=False):
+        assert fit == ("joint_driver" if before == 1.3 else "inertia")
+        if fit == "inertia":
+            assert in_model == 1.0
+        else:  # the ratio to the law's Jp, the device file's to a few per cent here
+            assert in_model == pytest.approx(gain, rel=0.05)
+    assert seen[0][0] == "inertia"
+
+
 def test_without_the_wave_preview_the_predictive_mode_is_the_law_exactly():
     plant = run()[0]
     _, law = controller_commands(None, wave=False)

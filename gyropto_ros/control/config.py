@@ -52,7 +52,7 @@ class ControllerConfig:
     law_identify_memory: float  # [s] forgetting time constant of the identifications
     law_identify_min_time: float  # [s] of windows before the identified Jp/c_g (and J1) is used
     law_identify_float_window: float  # [s] window of the float inertia's identification (predictive mode); 0: off
-    law_identify_float_fit: str  # "inertia" | "joint" | "joint_driver": what the float's identification fits
+    law_identify_float_fit: str  # "inertia" | "joint" | "joint_driver" | "joint_driver_warned": the float's fit
     law_driver_gain_tolerance: float  # the diagnostics warn when the driver's gain estimate is off 1 by more; 0: never
     law_plan_every: float  # [s] predictive mode: a choice this often; 0: off
     law_plan_horizon: float  # [s] how far ahead the model runs

@@ -215,7 +215,7 @@ class Controller:
                                           c.law_plan_horizon, c.law_plan_slack, c.coupling_cc_rate_max,
                                           c.law_plan_delay, c.law_plan_peak_frequency,
                                           identify_float=(c.law_identify_float_window, c.law_identify_memory,
-                                                          c.law_identify_min_time, c.law_identify_float_fit),
+                                                          c.law_identify_min_time, self._float_fit()),
                                           spread=c.law_plan_ensemble_spread)
                 if request is None:
                     planner.drop()  # no preview (or no state yet): the law's own target
@@ -241,6 +241,14 @@ class Controller:
         terms["plan_float_inertia"] = choice.plant[2]
         terms["plan_driver_gain"] = choice.plant[3]
         return self._clamp(choice.coupling_cc)
+
+    def _float_fit(self) -> str:
+        """The float's fit for the next choice: the configuration's, where ``joint_driver_warned`` is J1 alone, and
+        the joint fit with the driver's gain in the model while the driver-gain warning holds."""
+        fit = self.config.law_identify_float_fit
+        if fit == "joint_driver_warned":
+            return "joint_driver" if self.driver_gain_warned else "inertia"
+        return fit
 
     def _clamp(self, cc: float) -> float:
         return min(max(cc, self.config.coupling_cc_min), self.config.coupling_cc_max)
