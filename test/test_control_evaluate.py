@@ -139,6 +139,37 @@ def test_the_piecewise_bound_reruns_to_its_own_schedule():
     assert again["net_power"] == pytest.approx(b["net_power"])
 
 
+def test_after_takes_every_policys_metrics_over_the_later_window_only():
+    sea, case = Sea(0.5, 2.05, 313), CASES[0]
+    run = Run(sea, case, "fixed", 0.1, duration=60.0, after=30.0)
+    result, _, omega0 = ev.simulate_run(run)
+    power, stored = result.generator_power, result.model.spin_energy(result.states)
+    window = ev.spin_metrics(result.t, result.ring_speed, power, stored, result.coupling_cc, omega0, after=30.0)
+    late, early = run_policy(run), run_policy(Run(sea, case, "fixed", 0.1, duration=60.0))
+    for key in ("retention", "net_power", "mean_power", "mean_cc"):
+        assert late[key] == window[key]
+    # a stiff coupling draws the seeded flywheel down and starts to slip: the later window keeps less
+    assert late["retention"] < early["retention"] and late["net_power"] != early["net_power"]
+    # the protocol's jobs carry it to the law's, the fixed and the bounds' runs
+    todo = ev.jobs([sea], case, 60.0, bounds=True, after=30.0)
+    assert {j[1].after for j in todo if j[0] == "run"} == {30.0}
+    assert {j[1][4] for j in todo if j[0] == "bound"} == {30.0}
+    bound = ev._job(("bound", (sea, case, 60.0, False, 30.0)))
+    again = run_policy(Run(sea, case, "schedule", schedule=tuple(bound["schedule"]), duration=60.0, after=30.0))
+    assert again["net_power"] == bound["net_power"] and again["retention"] == bound["retention"]
+
+
+def test_after_outside_the_run_is_refused_before_any_run(tmp_path, capsys, monkeypatch):
+    import argparse
+    parser = argparse.ArgumentParser()
+    ev.add_arguments(parser)
+    monkeypatch.setattr(ev, "evaluate", lambda *a, **k: pytest.fail("runs started"))
+    for after in ("5", "81", "nan"):
+        assert ev.run(parser.parse_args(["--after", after, "--out", str(tmp_path)])) == 2
+        assert "--after must be in [10, --duration - 40] s" in capsys.readouterr().out
+    assert parser.parse_args([]).after == ev.SKIP
+
+
 def test_a_search_that_predicts_with_a_wrong_model_still_advances_on_the_true_plant():
     sea, light = Sea(0.5, 2.05, 313), CASES[4]  # the Jp -20 % plant
     assert light.plant == (("inertia_flywheel_polar", 0.8),)

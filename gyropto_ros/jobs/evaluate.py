@@ -18,12 +18,12 @@ against the best that hindsight allows:
   per sea (the fixed run of highest net power), and a piecewise-constant schedule over ``SEGMENT`` s
   segments found by a greedy search (``piecewise_bound``): by energy alone, and sync first (the most energy
   among the values that keep the ring in the band about as well as the best of them, ``SYNC_FIRST_SLACK``).
-- **Metrics** over t ≥ ``SKIP``: sync retention (``gyropto_ros.metrics``: the 10 s mean of |ψ̇| within
-  ±25 % of ω0); the lock view (``locked``: that mean at or above the band's lower edge, a lock above the band
-  counting as success); **net power** [W]: the mean generator power plus the change of the kinetic
-  energy stored in the spin of the ring and the flywheel over the window divided by its length (energy
-  drawn from the flywheel's start speed is not credited as harvest, energy banked in it is);
-  the power's coefficient of variation.
+- **Metrics** over t ≥ ``SKIP`` (or ``--after``, to judge the device past its seeded start): sync retention
+  (``gyropto_ros.metrics``: the 10 s mean of |ψ̇| within ±25 % of ω0); the lock view (``locked``: that mean at
+  or above the band's lower edge, a lock above the band counting as success); **net power** [W]: the mean
+  generator power plus the change of the kinetic energy stored in the spin of the ring and the flywheel over the
+  window divided by its length (energy drawn from the flywheel's start speed is not credited as harvest, energy
+  banked in it is); the power's coefficient of variation.
 - **Targets** (``targets``) per case: the law is not dominated by any fixed c_c on the aggregate (mean
   retention, mean net power); its mean retention is ≥ the best fixed c_c's + 0.05 at no less mean power
   (best = highest mean retention); it is dominated (a fixed c_c at least as good on both) in at most 3 of
@@ -164,6 +164,7 @@ class Run:
     duration: float = 120.0
     overrides: tuple = ()  # (key, value) pairs on the controller configuration (tuning)
     plan_plant: tuple = ()  # factors on the predictive mode's model of the device (probes only; the protocol: none)
+    after: float = SKIP  # [s] the metrics are taken over t ≥ this (``--after``: past the seeded start)
 
     @property
     def label(self) -> str:
@@ -275,7 +276,7 @@ def run_policy(run: Run) -> dict:
     t0 = time.perf_counter()
     result, spectrum, omega0 = simulate_run(run)
     period = assemble(run.case.plant)[1].control_period
-    out = metrics(result, spectrum, omega0)
+    out = metrics(result, spectrum, omega0, run.after)
     out.update(sea=run.sea.label, hs=run.sea.hs, tp=run.sea.tp, seed=run.sea.seed, steepness=run.sea.steepness,
                case=run.case.name, policy=run.label, seconds=time.perf_counter() - t0)
     if run.policy in BOUNDS:
@@ -312,20 +313,20 @@ def _open_loop(model, excitation, x0, duration: float, values, period: float, st
     return t, states, ccs
 
 
-def spin_metrics(t, ring_speed, power, stored, coupling_cc, omega0: float) -> dict:
-    """The protocol's synchronisation and power metrics over t ≥ SKIP from the arrays of one run: times [s],
+def spin_metrics(t, ring_speed, power, stored, coupling_cc, omega0: float, after: float = SKIP) -> dict:
+    """The protocol's synchronisation and power metrics over t ≥ ``after`` from the arrays of one run: times [s],
     the ring's speed ψ̇ [rad/s], the generator power [W], the stored spin energy [J] and the applied c_c
     [N m s] at those times (a ROS run's bag gives the same arrays)."""
     from gyropto_ros.metrics import SYNC_TOLERANCE, SYNC_WINDOW, coefficient_of_variation, sync_retention, trailing_mean
 
     t, power, stored, coupling_cc = (np.asarray(a, dtype=float) for a in (t, power, stored, coupling_cc))
-    keep = t >= SKIP
+    keep = t >= after
     i0 = int(np.argmax(keep))
     span = float(t[-1] - t[i0])
     mean_power = float(np.mean(power[keep]))
     mean = np.abs(trailing_mean(t, ring_speed, SYNC_WINDOW))[keep]
     return {"omega0": omega0,
-            "retention": sync_retention(t, ring_speed, omega0, after=SKIP),
+            "retention": sync_retention(t, ring_speed, omega0, after=after),
             "locked": float(np.mean(mean >= (1 - SYNC_TOLERANCE) * omega0)),
             "above_band": float(np.mean(mean > (1 + SYNC_TOLERANCE) * omega0)),
             "net_power": mean_power + float(stored[-1] - stored[i0]) / span, "mean_power": mean_power,
@@ -333,14 +334,14 @@ def spin_metrics(t, ring_speed, power, stored, coupling_cc, omega0: float) -> di
             "mean_cc": float(np.mean(coupling_cc[keep]))}
 
 
-def metrics(result, spectrum, omega0: float) -> dict:
-    """The protocol's metrics of one run over t ≥ SKIP (module docstring)."""
+def metrics(result, spectrum, omega0: float, after: float = SKIP) -> dict:
+    """The protocol's metrics of one run over t ≥ ``after`` (module docstring)."""
     from gyropto_ros.model.validity import float_motion
 
     t = result.t
-    keep = t >= SKIP
+    keep = t >= after
     out = spin_metrics(t, result.ring_speed, result.generator_power, result.model.spin_energy(result.states),
-                       result.coupling_cc, omega0)
+                       result.coupling_cc, omega0, after)
     device = result.model.device
     motion = float_motion(result.positions[keep, 0], result.positions[keep, 1], spectrum.elevation(t[keep]),
                           device.lever_length, 0.5 * device.float_diameter)
@@ -351,7 +352,7 @@ def metrics(result, spectrum, omega0: float) -> dict:
 
 # ---- hindsight -------------------------------------------------------------------------------------------
 def piecewise_bound(sea: Sea, case: Mismatch, duration: float, sync_first: bool = False,
-                    values=PIECEWISE_VALUES, predict_plant: tuple | None = None) -> dict:
+                    values=PIECEWISE_VALUES, predict_plant: tuple | None = None, after: float = SKIP) -> dict:
     """The hindsight piecewise-constant schedule: greedily, segment by segment (``SEGMENT`` s), an applied c_c
     of ``values`` chosen from the runs of each over the segment and the ``LOOKAHEAD`` s after it (holding the
     same value), from the state the schedule so far reached, with the sea known: the one of most net energy,
@@ -360,7 +361,8 @@ def piecewise_bound(sea: Sea, case: Mismatch, duration: float, sync_first: bool 
     ``SYNC_FIRST_SLACK`` of the best candidate's (``pick``). The candidates are run on the case's own plant
     (hindsight), or on ``predict_plant`` ((key, factor) pairs as ``Mismatch.plant``: a search that predicts with
     a wrong model, from the true state) while the schedule advances on the case's. Returns the schedule's run
-    (``run_policy`` of policy "schedule" or "sync schedule") and the search's cost."""
+    (``run_policy`` of policy "schedule" or "sync schedule", its metrics over t ≥ ``after``) and the search's
+    cost."""
     from gyropto_ros.control.predict import band_share, net_energy
     from gyropto_ros.metrics import SYNC_WINDOW
     from gyropto_ros.model.integrator import Stepper
@@ -401,7 +403,7 @@ def piecewise_bound(sea: Sea, case: Mismatch, duration: float, sync_first: bool 
         if sync_first:
             history = np.concatenate([history, model.joint_velocities(rec)[:, 2]])[-keep:]
     policy = "sync schedule" if sync_first else "schedule"
-    out = run_policy(Run(sea, case, policy, schedule=tuple(schedule), duration=duration))
+    out = run_policy(Run(sea, case, policy, schedule=tuple(schedule), duration=duration, after=after))
     out["seconds"] = time.perf_counter() - t0
     return out
 
@@ -417,17 +419,21 @@ def pick(candidates: list[tuple[float, float, float]], sync_first: bool) -> floa
 # ---- the protocol ------------------------------------------------------------------------------------------
 def _job(item):
     kind, arg = item
-    return piecewise_bound(*arg) if kind == "bound" else run_policy(arg)  # arg: (sea, case, duration, sync_first)
+    if kind == "bound":  # arg: (sea, case, duration, sync_first, after)
+        sea, case, duration, sync_first, after = arg
+        return piecewise_bound(sea, case, duration, sync_first, after=after)
+    return run_policy(arg)
 
 
-def jobs(seas, case: Mismatch, duration: float, bounds: bool, overrides=(), fixed=FIXED_SWEEP) -> list:
+def jobs(seas, case: Mismatch, duration: float, bounds: bool, overrides=(), fixed=FIXED_SWEEP,
+         after: float = SKIP) -> list:
     out = []
     for sea in seas:
-        out.append(("run", Run(sea, case, "law", duration=duration, overrides=tuple(overrides))))
+        out.append(("run", Run(sea, case, "law", duration=duration, overrides=tuple(overrides), after=after)))
         if case.noise == 1.0 and case.jitter == 0.0 and case.drop == 0.0 or case.name == "nominal":
-            out += [("run", Run(sea, case, "fixed", cc, duration=duration)) for cc in fixed]
+            out += [("run", Run(sea, case, "fixed", cc, duration=duration, after=after)) for cc in fixed]
             if bounds and case.driver_gain == 1.0:
-                out += [("bound", (sea, case, duration, sync_first)) for sync_first in (False, True)]
+                out += [("bound", (sea, case, duration, sync_first, after)) for sync_first in (False, True)]
     return out
 
 
@@ -535,7 +541,8 @@ def targets(table: dict, fixed: list[str], n_dominated: int, n_seas: int, n_refe
 
 
 def markdown(summary: dict, meta: dict) -> str:
-    lines = [f"Command: `{meta['command']}`; {meta['duration']:g} s per run; wall time {meta['seconds']:.0f} s.", ""]
+    lines = [f"Command: `{meta['command']}`; {meta['duration']:g} s per run, metrics over t ≥ "
+             f"{meta.get('after', SKIP):g} s; wall time {meta['seconds']:.0f} s.", ""]
     for case, s in summary.items():
         lines += [f"### {case} ({len(s['seas'])} seas)", "",
                   "| policy | retention | locked (in or above band) | net power [W] | mean power [W] | power CoV "
@@ -630,7 +637,7 @@ def _slug(name: str) -> str:
 
 
 def plan(duration: float, seas: str = "held-out", cases=CASES, mismatch_all: bool = True, bounds: str = "plants",
-         overrides=()) -> list:
+         overrides=(), after: float = SKIP) -> list:
     """The protocol's jobs, bounds first, then the law's runs, then the fixed runs (the longest first)."""
     main = held_out_seas() if seas == "held-out" else tuning_seas()
     todo = []
@@ -638,19 +645,19 @@ def plan(duration: float, seas: str = "held-out", cases=CASES, mismatch_all: boo
         case_seas = main if case.name == "nominal" or mismatch_all or seas != "held-out" else mismatch_seas()
         want_bound = (bounds == "all" or (bounds == "plants" and (case.name == "nominal" or bool(case.plant)))
                       or (bounds == "nominal" and case.name == "nominal"))
-        todo += jobs(case_seas, case, duration, want_bound, overrides)
+        todo += jobs(case_seas, case, duration, want_bound, overrides, after=after)
     todo.sort(key=lambda j: {"bound": 0, "run": 1}[j[0]] + (0 if j[0] == "run" and j[1].policy == "law" else 0.5))
     return todo
 
 
 def evaluate(duration: float, workers: int, out: Path, seas: str = "held-out", cases=CASES,
              mismatch_all: bool = True, bounds: str = "plants", overrides=(), command: str = "",
-             progress=print) -> dict:
+             progress=print, after: float = SKIP) -> dict:
     problems = check_disjoint(tuning_seas() + [Sea(*s) for s in EARLIER_TUNING], held_out_seas())
     if problems:
         raise RuntimeError(f"tuning and held-out seas overlap: {'; '.join(problems)}")
     t0 = time.perf_counter()
-    todo = plan(duration, seas, cases, mismatch_all, bounds, overrides)
+    todo = plan(duration, seas, cases, mismatch_all, bounds, overrides, after)
     results = []
     with ProcessPoolExecutor(max_workers=workers) as pool:
         for i, r in enumerate(pool.map(_job, todo, chunksize=1)):
@@ -659,7 +666,8 @@ def evaluate(duration: float, workers: int, out: Path, seas: str = "held-out", c
                 progress(f"[evaluate] {i + 1}/{len(todo)} runs, {time.perf_counter() - t0:.0f} s")
     results = fill_shared(results, cases)
     summary = summarize(results)
-    meta = {"command": command or "gyropto evaluate", "duration": duration, "seconds": time.perf_counter() - t0,
+    meta = {"command": command or "gyropto evaluate", "duration": duration, "after": after,
+            "seconds": time.perf_counter() - t0,
             "seas": seas, "overrides": list(overrides)}
     out.mkdir(parents=True, exist_ok=True)
     (out / "evaluation.json").write_text(json.dumps(
@@ -674,6 +682,9 @@ def evaluate(duration: float, workers: int, out: Path, seas: str = "held-out", c
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("log/evaluate"), help="output folder (default log/evaluate)")
     p.add_argument("--duration", type=float, default=120.0, help="seconds per run (default 120)")
+    p.add_argument("--after", type=float, default=SKIP,
+                   help=f"[s] metrics over t >= this (default {SKIP:g}: one sync window; later: past the seeded "
+                        "start, e.g. --duration 600 --after 300)")
     p.add_argument("--seas", choices=("held-out", "tuning"), default="held-out",
                    help="the held-out grid (default) or the tuning seas")
     p.add_argument("--cases", default="all", help="comma-separated case names, 'all' (default) or 'nominal'")
@@ -689,6 +700,10 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
 def run(args) -> int:
     if not (args.duration > 2 * SEGMENT and args.workers >= 1):
         print(f"gyropto evaluate: --duration must be > {2 * SEGMENT:g} s and --workers >= 1")
+        return 2
+    if not SKIP <= args.after <= args.duration - 2 * SEGMENT:
+        print(f"gyropto evaluate: --after must be in [{SKIP:g}, --duration - {2 * SEGMENT:g}] s: the metrics need "
+              f"{2 * SEGMENT:g} s or more")
         return 2
     names = {c.name: c for c in CASES}
     if args.cases == "all":
@@ -717,11 +732,11 @@ def run(args) -> int:
             print(f"gyropto evaluate: --set: {exc}")
             return 2
     command = "gyropto evaluate " + " ".join(
-        [f"--duration {args.duration:g}", f"--seas {args.seas}", f"--cases '{args.cases}'",
+        [f"--duration {args.duration:g}", f"--after {args.after:g}", f"--seas {args.seas}", f"--cases '{args.cases}'",
          f"--mismatch-seas {args.mismatch_seas}", f"--bounds {args.bounds}"] + [f"--set {s}" for s in args.set])
     res = evaluate(args.duration, args.workers, args.out, seas=args.seas, cases=cases,
                    mismatch_all=args.mismatch_seas == "all", bounds=args.bounds, overrides=overrides,
-                   command=command)
+                   command=command, after=args.after)
     print((args.out / "evaluation.md").read_text())
     met = all(s["targets"].get("met") for s in res["summary"].values())
     print(f"[evaluate] targets {'MET' if met else 'MISSED'}: all four held in "
