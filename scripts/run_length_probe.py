@@ -50,20 +50,20 @@ def _job(item):
 
 
 def verdicts(rows: list[dict], case: str, cut: str) -> dict:
-    """The protocol's quantities of ``case`` at ``cut``: the law's and the best fixed c_c's (by mean retention)
-    aggregates, the law's lead and the seas in which a fixed c_c dominates the law."""
+    """The protocol's quantities of ``case`` at ``cut`` (``evaluate.targets`` on the cut's aggregates): the law's
+    and the best fixed c_c's (by mean retention) aggregates, the law's lead and the seas in which a fixed c_c
+    dominates the law."""
     rs = [r for r in rows if r["case"] == case]
     seas = list(dict.fromkeys(r["sea"] for r in rs))
     by = {(r["sea"], r["policy"]): r["at"][cut] for r in rs}
     policies = list(dict.fromkeys(r["policy"] for r in rs))
     fixed = [p for p in policies if p != "law"]
     agg = {p: {k: float(np.mean([by[s, p][k] for s in seas])) for k in ("retention", "net_power")} for p in policies}
-    best = max(fixed, key=lambda p: (agg[p]["retention"], agg[p]["net_power"]))
-    dominated = [s for s in seas if any(evaluate.dominates(by[s, p], by[s, "law"]) for p in fixed)]
-    return {"law": agg["law"], "best_fixed": best, "best": agg[best],
-            "retention_lead": agg["law"]["retention"] - agg[best]["retention"],
-            "power_lead": agg["law"]["net_power"] - agg[best]["net_power"],
-            "dominated": len(dominated), "seas": len(seas)}
+    dominated = sum(any(evaluate.dominates(by[s, p], by[s, "law"]) for p in fixed) for s in seas)
+    t = evaluate.targets(agg, fixed, dominated, len(seas))  # the protocol's best fixed c_c and margins
+    return {"law": agg["law"], "best_fixed": t["best_fixed"], "best": agg[t["best_fixed"]],
+            "retention_lead": t["retention_margin"], "power_lead": t["power_margin"],
+            "dominated": dominated, "seas": len(seas)}
 
 
 def main(argv=None) -> int:
