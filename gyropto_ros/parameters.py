@@ -181,6 +181,10 @@ CONTROLLER = (
           dynamic=True),
     Param("law_identify_min_time", "windows' length behind the identification before its Jp/c_g is used (and "
           "only within 1/2–2 × the configured ratio); the same for the float's inertia", "s", ge=0, dynamic=True),
+    Param("law_identify_rate_span", "samples each side of the central differences that give the identifications' "
+          "rates (Jp and c_g; the float's inertia): encoder noise on a rate biases what it identifies toward 0, "
+          "a longer span takes noise out and adds the difference's own error, 1 − (span ω Δt)²/6 at ω rad/s",
+          integer=True, ge=1, le=20, dynamic=True),
     Param("law_identify_float_window", "window of the online identification of the float's inertia J1 from the "
           "encoders and the wave preview (the float's equations integrated over it, the model's hydrodynamics); "
           "the predictive mode's model then uses it (within 1/2–2 × the device file's); 0: off (the device "

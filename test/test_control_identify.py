@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import random
 
 import pytest
 
@@ -136,3 +137,47 @@ def test_non_finite_angles_give_no_row():
     for k in range(2000):
         law.observe_plant(k / 200.0, (float("nan"), 0.0, 0.1 * k, 0.35 * k, 0.34 * k), 0.01)
     assert law.identifier.weight == 0.0 and law.identifier.estimate() is None
+
+
+def noisy(samples, sigma: float, seed: int = 1):
+    """``samples`` with Gaussian noise of ``sigma`` [rad] on every angle before the quantum, as a noisier
+    encoder reads them."""
+    rng = random.Random(seed)
+    return [(stamp, tuple(wrapped(quantised(a + rng.gauss(0.0, sigma))) for a in positions), cc)
+            for stamp, positions, cc in samples]
+
+
+def test_encoder_noise_biases_jp_low_with_short_differences_and_a_longer_span_takes_it_out(stream):
+    """Noise on the rates (the regressor of Jp) attenuates its least-squares coefficient; c_g's regressor is
+    an angle, which the noise barely touches."""
+    rough = noisy(stream, 0.01)
+    short, _ = identified(rough).estimate()
+    ident = PlantIdentifier(2.0, 120.0, span=8)
+    for stamp, positions, cc in rough:
+        ident.observe(stamp, positions, cc)
+    wide, cg = ident.estimate()
+    assert short < JP * 0.95, short  # the default span: biased low
+    assert abs(wide / JP - 1) < 0.25 * abs(short / JP - 1), (wide, short)
+    assert cg == pytest.approx(CG, rel=0.03)
+    # without the noise the longer span finds what the short one does
+    clean = PlantIdentifier(2.0, 120.0, span=8)
+    for stamp, positions, cc in stream:
+        clean.observe(stamp, positions, cc)
+    assert clean.estimate()[0] == pytest.approx(JP, rel=0.02)
+
+
+def test_the_law_takes_a_new_rate_span_at_run_time_and_restarts_the_stream(stream):
+    config = load_controller_config().replace(law_identify_window=2.0)
+    law = CouplingLaw(config)
+    assert law.identifier.span == config.law_identify_rate_span
+    for stamp, positions, cc in stream[:1000]:
+        law.observe_plant(stamp, positions, cc)
+    assert law.identifier.samples and law.identifier.start is not None
+    law.config = config.replace(law_identify_rate_span=6)
+    stamp, positions, cc = stream[1000]
+    law.observe_plant(stamp, positions, cc)
+    assert law.identifier.span == 6
+    assert len(law.identifier.samples) == 1 and law.identifier.start is None  # the samples in flight are gone
+    for stamp, positions, cc in stream[1001:]:
+        law.observe_plant(stamp, positions, cc)
+    assert law.identifier.estimate()[0] == pytest.approx(JP, rel=0.02)

@@ -32,24 +32,30 @@ def lighter_float_run(factor: float = 0.8, duration: float = 60.0):
     return plant, spectrum, PERIOD * np.arange(len(states)), states
 
 
-def measured(model, state):
-    angles = quantise(model.joint_positions(state), [4096] * 5)
+def measured(model, state, noise=None):
+    """The encoders' angles of ``state``; ``noise``: (σ [rad], a numpy Generator) added before the quantum."""
+    angles = model.joint_positions(state)
+    if noise is not None:
+        angles = angles + noise[1].normal(0.0, noise[0], len(angles))
+    angles = quantise(angles, [4096] * 5)
     return (angles + math.pi) % (2 * math.pi) - math.pi
 
 
 def fed_planner(identify=(1.0, 120.0, 20.0, "inertia"), every: float = 4.0, until: float | None = None,
-                plant=(0.1, 8e-4)):
-    """A planner of the configured device fed the lighter float's run (encoders, and the preview ``AHEAD`` s
-    ahead), asked for a choice's request every ``every`` s: (planner, the last request, the simulated J1)."""
+                plant=(0.1, 8e-4), noise: float = 0.0):
+    """A planner of the configured device fed the lighter float's run (encoders, with Gaussian ``noise`` [rad]
+    on their angles, and the preview ``AHEAD`` s ahead), asked for a choice's request every ``every`` s:
+    (planner, the last request, the simulated J1)."""
     simulated, spectrum, t, states = lighter_float_run()
     configured = evaluate.assemble(())[0].model
     planner = Planner(configured)
     sent, request = 0, None
+    rough = (noise, np.random.default_rng(7)) if noise > 0.0 else None
     for k in range(len(t) if until is None else int(until / PERIOD)):
         while sent * WAVE_PERIOD <= t[k] + AHEAD:
             planner.preview.add(sent * WAVE_PERIOD, float(spectrum.elevation(np.array([sent * WAVE_PERIOD]))[0]))
             sent += 1
-        planner.observe(t[k], measured(simulated.model, states[k]))
+        planner.observe(t[k], measured(simulated.model, states[k], rough))
         if k % int(every / PERIOD) == 0 and planner.can_choose(t[k], 8.0):
             request = planner.request(t[k], 0.01, 0.01, plant, every, 8.0, 0.3, 0.1, identify_float=identify)
     return planner, request, simulated.model.device.inertia_float
@@ -76,6 +82,32 @@ def test_the_joint_fit_finds_the_float_and_the_gyroscopic_moment_s_jp_where_a_wr
     misled, _, _ = fed_planner(plant=(0.1 / 1.2, 8e-4 / 1.2))
     assert abs(misled.float.estimate() - simulated) > 2.0 * abs(j1 - simulated), (misled.float.estimate(), j1)
     np.testing.assert_allclose(misled.float.joint(), (j1, jp), rtol=1e-9)  # the joint fit does not use it
+
+
+def test_encoder_noise_biases_both_fits_with_short_differences_and_a_longer_span_takes_it_out():
+    """σ 1.3 mrad on every angle (about three times the quantum's q/√12): the noisy rates attenuate J1 and,
+    through it, push the joint fit's Jp up (a sound driver then reads strong); over 8 samples each side they
+    do neither."""
+    short, _, simulated = fed_planner(identify=(1.0, 120.0, 20.0, "inertia", 2), noise=1.3e-3)
+    wide, _, _ = fed_planner(identify=(1.0, 120.0, 20.0, "inertia", 8), noise=1.3e-3)
+    assert short.float.span == 2 and wide.float.span == 8
+    assert short.float.estimate() < 0.97 * simulated and short.float.joint()[1] > 0.11, short.float.joint()
+    assert abs(wide.float.estimate() / simulated - 1) < 0.02, wide.float.estimate()
+    j1, jp = wide.float.joint()
+    assert abs(j1 / simulated - 1) < 0.02 and abs(jp / 0.1 - 1) < 0.03, (j1, jp)
+    clean, _, _ = fed_planner(identify=(1.0, 120.0, 20.0, "inertia", 8))
+    assert abs(clean.float.estimate() / simulated - 1) < 0.02
+
+
+def test_a_new_rate_span_starts_the_next_window_afresh_and_keeps_the_rows():
+    planner, _, _ = fed_planner(until=30.0)
+    ident = planner.float
+    rows, weight = ident.xx, ident.weight
+    assert ident.span == 2 and ident.start is not None and weight > 0
+    ident.configure(1.0, 120.0, 2)
+    assert ident.start is not None  # the same span: nothing changes
+    ident.configure(1.0, 120.0, 6)
+    assert ident.span == 6 and ident.start is None and (ident.xx, ident.weight) == (rows, weight)
 
 
 def test_joint_driver_takes_the_ratio_of_the_two_jp_as_the_driver_s_gain_and_joint_does_not():

@@ -12,7 +12,10 @@ integrated over a window [a, b]:
 
 is linear in (Jp, c_g), with c_c the command in effect over each sample interval. Every angle is measured
 (float pitch and yaw, ring, spin axis, flywheel); the rates at the window's ends are central differences over
-``HALF_SPAN`` samples each side, so the identification runs ``HALF_SPAN`` samples behind the stream. Each
+``span`` samples each side (``law_identify_rate_span``, ``HALF_SPAN`` by default), so the identification runs
+``span`` samples behind the stream. A rate's noise is the encoders' over the difference's length, and noise on
+a regressor biases a least-squares coefficient toward 0: with noisy encoders a longer span trades it for the
+difference's own error, 1 − (span ω Δt)²/6 at a motion of ω rad/s sampled every Δt s. Each
 window adds one row to least-squares normal equations that forget with time constant ``memory``. The float's
 term u (the gyroscopic torque on the flywheel) is what makes this work: a steady balance without it,
 c_c |slip| = c_g |ϑ̇|, gave c_g 40–150 % high.
@@ -27,7 +30,7 @@ import math
 
 from gyropto_ros.control.health import wrap_angle
 
-HALF_SPAN = 2  # samples each side of a central difference
+HALF_SPAN = 2  # samples each side of a central difference, unless a span is given
 MAX_GAP = 0.05  # [s] a longer gap between samples restarts the stream (an angle could have wrapped unseen)
 IDENTIFIED_RANGE = (0.5, 2.0)  # an identified value (Jp/c_g, J1) is used only within this factor of the configured
 MIN_INDEPENDENCE = 1e-3  # 1 − ρ² of the two regressors below this: the rows do not separate Jp from c_g
@@ -41,8 +44,8 @@ def in_identified_range(ratio: float) -> bool:
 class PlantIdentifier:
     """Least-squares (Jp, c_g) from windows of ``window`` s, forgetting with time constant ``memory`` s."""
 
-    def __init__(self, window: float, memory: float):
-        self.window, self.memory = float(window), float(memory)
+    def __init__(self, window: float, memory: float, span: int = HALF_SPAN):
+        self.window, self.memory, self.span = float(window), float(memory), int(span)
         self.a00 = self.a01 = self.a11 = self.b0 = self.b1 = 0.0  # normal equations
         self.weight = 0.0  # [s] of windows behind them (forgotten alike)
         self.break_stream()
@@ -71,12 +74,12 @@ class PlantIdentifier:
         self.last_raw = (spin, fly)
         samples.append((stamp, float(positions[0]), float(positions[1]), float(positions[2]), self.unwrapped[0],
                         self.unwrapped[1], float(applied)))
-        span = 2 * HALF_SPAN + 1
-        if len(samples) < span:
+        n = 2 * self.span + 1
+        if len(samples) < n:
             return
-        if len(samples) > span:
+        while len(samples) > n:
             del samples[0]
-        first, mid, last, before = samples[0], samples[HALF_SPAN], samples[-1], samples[HALF_SPAN - 1]
+        first, mid, last, before = samples[0], samples[self.span], samples[-1], samples[self.span - 1]
         self.slip_work += mid[6] * ((mid[5] - mid[4]) - (before[5] - before[4]))
         dt = last[0] - first[0]
         rate_pitch, rate_yaw = (last[1] - first[1]) / dt, (last[2] - first[2]) / dt

@@ -21,7 +21,8 @@ so the same rows give J1 alone with a given Jp (``estimate``: the law's, identif
 update had it) or J1 and Jp fitted together (``joint``). The Jp of the joint fit is the gyroscopic moment's: a
 coupling driver that applies g × its command scales the flywheel's identification (``identify.PlantIdentifier``:
 Jp/g, c_g/g) but not this one, so their ratio measures g. The rates at the window's ends are central differences
-over ``HALF_SPAN`` samples each side (as ``identify.PlantIdentifier``'s); the integrals are trapezoids over the
+over ``span`` samples each side (as ``identify.PlantIdentifier``'s, the same ``law_identify_rate_span``); the
+integrals are trapezoids over the
 samples. Everything else is the model's: K1, K3, the added masses and the radiation realisation (the
 hydrodynamics the controller is given), the radiation states the observer integrates from the float's rates
 (``predict.StateObserver``) and the excitation of the wave preview by the model's impulse response
@@ -48,8 +49,8 @@ class FloatIdentifier:
     """Least-squares J1 [kg m²] of the ``model``'s float from windows of ``window`` s, forgetting with time
     constant ``memory`` s; ``update`` takes the samples an observer logged since the last call."""
 
-    def __init__(self, model, window: float, memory: float):
-        self.window, self.memory = float(window), float(memory)
+    def __init__(self, model, window: float, memory: float, span: int = HALF_SPAN):
+        self.window, self.memory, self.span = float(window), float(memory), int(span)
         hydro, device = model.hydro, model.device
         self.stiffness = (float(hydro.stiffness_pitch), float(hydro.stiffness_yaw))
         self.added = (float(hydro.added_mass_pitch), float(hydro.added_mass_yaw))
@@ -64,8 +65,12 @@ class FloatIdentifier:
         self.start: int | None = None  # the observer's sample that opens the next window
         self.epoch = None  # the observer's ``resets`` when ``start`` was set
 
-    def configure(self, window: float, memory: float) -> None:
+    def configure(self, window: float, memory: float, span: int = HALF_SPAN) -> None:
+        """The windows' length and memory [s], and the rates' span [samples each side]; a new span starts the next
+        window afresh (the rows so far stand)."""
         self.window, self.memory = float(window), float(memory)
+        if int(span) != self.span:
+            self.span, self.start = int(span), None
 
     def estimate(self) -> float | None:
         """J1 [kg m²] of the rows so far, each with the Jp its update was given in G; None before any."""
@@ -108,14 +113,15 @@ class FloatIdentifier:
         """Add the windows the ``observer``'s log (a ``StateObserver``) completes since the last call, where the
         ``preview`` (a ``WavePreview``) gives their excitation through ``excitation`` (an ``ElevationExcitation``
         on its grid); ``flywheel_polar``: the Jp [kg m²] of G for J1 alone. Returns the windows added."""
-        first = observer.first_kept + HALF_SPAN  # the first sample with a central rate
-        last = observer.written - 1 - HALF_SPAN  # the last
+        span = self.span
+        first = observer.first_kept + span  # the first sample with a central rate
+        last = observer.written - 1 - span  # the last
         if self.epoch != observer.resets or self.start is None or self.start < first:
             self.start, self.epoch = first, observer.resets
         if last - self.start < 1 or preview.first is None:
             return 0
-        lo = self.start - HALF_SPAN
-        stamps, angles, outputs = observer.samples(lo, last + HALF_SPAN + 1)
+        lo = self.start - span
+        stamps, angles, outputs = observer.samples(lo, last + span + 1)
         # the samples whose excitation the preview gives: M at grid sample n needs n − n_history … n + n_preview
         dt = excitation.sample_period
         held_from = (preview.first + excitation.n_history) * dt
@@ -132,7 +138,7 @@ class FloatIdentifier:
         bounds = np.array([begin] + ends)  # the windows' ends: [bounds[i], bounds[i + 1]]
         t = stamps[bounds]
         excitation_integral = self._excitation_integrals(preview, excitation, t)
-        rates = _rates(stamps, angles, bounds)
+        rates = _rates(stamps, angles, bounds, span)
         spans = np.diff(stamps)
         psi = angles[bounds, 2]
         u = rates[:, 0] * np.sin(psi) + rates[:, 1] * np.cos(psi)
@@ -198,8 +204,8 @@ def _cumulative(values, spans) -> np.ndarray:
     return np.concatenate(([0.0], np.cumsum(0.5 * (values[1:] + values[:-1]) * spans)))
 
 
-def _rates(stamps, angles, at) -> np.ndarray:
-    """Central-difference rates [rad/s] of the five angles at the samples ``at``, over ``HALF_SPAN`` samples each
+def _rates(stamps, angles, at, span: int) -> np.ndarray:
+    """Central-difference rates [rad/s] of the five angles at the samples ``at``, over ``span`` samples each
     side."""
-    before, after = at - HALF_SPAN, at + HALF_SPAN
+    before, after = at - span, at + span
     return (angles[after] - angles[before]) / (stamps[after] - stamps[before])[:, None]

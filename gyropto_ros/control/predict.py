@@ -496,8 +496,9 @@ class Planner:
                 candidates=CANDIDATES, identify_float: tuple | None = None, spread: float = 0.0) -> Request | None:
         """What a choice at ``stamp`` [s] needs (``Request``), the next one due ``every`` s later; None when the
         state estimate or the preview is not there (``can_choose``). ``identify_float``: (window [s], memory [s],
-        min time [s], fit) of the float's identification (``FloatIdentifier``: the samples since the last request
-        go in; fit "inertia": the model takes J1 alone, "joint": the J1 of J1 and Jp fitted together,
+        min time [s], fit[, the rates' span in samples each side]) of the float's identification
+        (``FloatIdentifier``: the samples since the last request go in; fit "inertia": the model takes J1 alone,
+        "joint": the J1 of J1 and Jp fitted together,
         "joint_driver": that J1 and the two Jp's ratio as the coupling driver's gain), or None (or a window of 0):
         the model's own J1 and a gain of 1. ``spread`` > 0: each candidate is scored by the mean over models whose
         J1 is × (1 − spread, 1, 1 + spread) (an ensemble, for a J1 known to a few per cent). Cheap: the fit, the
@@ -507,8 +508,8 @@ class Planner:
         self.next_choice = stamp + every
         float_inertia, driver_gain = self.model.device.inertia_float, 1.0
         if identify_float is not None and identify_float[0] > 0.0:
-            window, memory, min_time, fit = identify_float
-            self.float.configure(window, memory)
+            window, memory, min_time, fit, *span = identify_float
+            self.float.configure(window, memory, *span)
             try:
                 self.float.update(self.observer, self.preview, self.filter, plant[0])
             except Exception as exc:  # noqa: BLE001 - the identification is optional: its rows so far stand
