@@ -183,7 +183,9 @@ CONTROLLER = (
           "only within 1/2–2 × the configured ratio); the same for the float's inertia", "s", ge=0, dynamic=True),
     Param("law_identify_rate_span", "samples each side of the central differences that give the identifications' "
           "rates (Jp and c_g; the float's inertia): encoder noise on a rate biases what it identifies toward 0, "
-          "a longer span takes noise out and adds the difference's own error, 1 − (span ω Δt)²/6 at ω rad/s",
+          "a longer span takes noise out and adds the difference's own error (a factor 1 − (span ω Δt)²/6 on a "
+          "motion of ω rad/s); longer spans read the driver's gain better but cost the control (docs/control.md "
+          "§2)",
           integer=True, ge=1, le=20, dynamic=True),
     Param("law_identify_float_window", "window of the online identification of the float's inertia J1 from the "
           "encoders and the wave preview (the float's equations integrated over it, the model's hydrodynamics); "

@@ -15,7 +15,7 @@ is linear in (Jp, c_g), with c_c the command in effect over each sample interval
 ``span`` samples each side (``law_identify_rate_span``, ``HALF_SPAN`` by default), so the identification runs
 ``span`` samples behind the stream. A rate's noise is the encoders' over the difference's length, and noise on
 a regressor biases a least-squares coefficient toward 0: with noisy encoders a longer span trades it for the
-difference's own error, 1 − (span ω Δt)²/6 at a motion of ω rad/s sampled every Δt s. Each
+difference's own error, a factor 1 − (span ω Δt)²/6 on a motion of ω rad/s sampled every Δt s. Each
 window adds one row to least-squares normal equations that forget with time constant ``memory``. The float's
 term u (the gyroscopic torque on the flywheel) is what makes this work: a steady balance without it,
 c_c |slip| = c_g |ϑ̇|, gave c_g 40–150 % high.

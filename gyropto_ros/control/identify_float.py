@@ -22,11 +22,10 @@ update had it) or J1 and Jp fitted together (``joint``). The Jp of the joint fit
 coupling driver that applies g × its command scales the flywheel's identification (``identify.PlantIdentifier``:
 Jp/g, c_g/g) but not this one, so their ratio measures g. The rates at the window's ends are central differences
 over ``span`` samples each side (as ``identify.PlantIdentifier``'s, the same ``law_identify_rate_span``); the
-integrals are trapezoids over the
-samples. Everything else is the model's: K1, K3, the added masses and the radiation realisation (the
-hydrodynamics the controller is given), the radiation states the observer integrates from the float's rates
-(``predict.StateObserver``) and the excitation of the wave preview by the model's impulse response
-(``ElevationExcitation``, on the preview's grid).
+integrals are trapezoids over the samples. Everything else is the model's: K1, K3, the added masses and the
+radiation realisation (the hydrodynamics the controller is given), the radiation states the observer integrates
+from the float's rates (``predict.StateObserver``) and the excitation of the wave preview by the model's impulse
+response (``ElevationExcitation``, on the preview's grid).
 
 So J1 identified is the float's inertia as the model's hydrodynamics see it: an error in K1 or in the
 excitation ends up in it, which on a rig makes it an effective inertia, right for the model's motion rather
