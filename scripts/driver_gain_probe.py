@@ -29,7 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from gyropto_ros.control import controller as controller_module  # noqa: E402
 from gyropto_ros.jobs import evaluate  # noqa: E402
-from tune_law import known_cases, parse_variant, run_jobs  # noqa: E402
+from tune_law import checked_variant, known_cases, run_jobs  # noqa: E402
 
 SAMPLE_EVERY = 1.0  # [s] of the run between samples of the estimate
 _samples: list[tuple[float, float, str]] = []  # (t, estimate, mode) of the run under way in this process
@@ -64,12 +64,11 @@ def summarise(rows: list[dict], cases, tolerances, after: float) -> dict:
         runs = [np.array([g for t, g, mode in r["samples"] if t >= after and mode == "tracking" and math.isfinite(g)])
                 for r in rows if r["case"] == c]
         offs = [np.abs(run - 1.0) for run in runs]  # each run's judged samples' distance from 1
-        every = np.concatenate(offs) if offs else np.empty(0)
-        entry = {"runs": len(runs), "samples": int(every.size),
-                 "percentiles": [float(x) for x in np.percentile(np.concatenate(runs), (5, 50, 95))]
-                 if every.size else None,
-                 "rms_error": float(np.sqrt(np.mean((np.concatenate(runs) - gains[c]) ** 2))) if every.size
-                 else math.nan}
+        judged = np.concatenate(runs) if runs else np.empty(0)
+        every = np.abs(judged - 1.0)
+        entry = {"runs": len(runs), "samples": int(judged.size),
+                 "percentiles": [float(x) for x in np.percentile(judged, (5, 50, 95))] if judged.size else None,
+                 "rms_error": float(np.sqrt(np.mean((judged - gains[c]) ** 2))) if judged.size else math.nan}
         for tol in tolerances:
             entry[f"{tol:g}"] = {"share": float(np.mean(every > tol)) if every.size else math.nan,
                                  "runs_warned": sum(bool(np.any(o > tol)) for o in offs)}
@@ -95,13 +94,7 @@ def main(argv=None) -> int:
     if args.set:
         if args.seas != "tuning":
             p.error("--set only on the tuning seas: never tune on held-out seas")
-        from gyropto_ros.config import ConfigError
-        from gyropto_ros.control import load_controller_config
-        try:
-            overrides = parse_variant("set:" + ",".join(args.set))[1]
-            load_controller_config().replace("--set", **dict(overrides))
-        except (ValueError, ConfigError) as exc:
-            p.error(f"--set: {exc}")
+        overrides = checked_variant(p, "--set:" + ",".join(args.set))[1]
     if args.seas == "tuning":
         seas = evaluate.tuning_seas()
     else:

@@ -46,6 +46,21 @@ def parse_variant(text: str) -> tuple[str, tuple]:
     return name.strip(), tuple(pairs)
 
 
+def checked_variant(p: argparse.ArgumentParser, text: str, config=None) -> tuple[str, tuple]:
+    """``parse_variant(text)``, its overrides accepted by the controller's configuration (``config``, default the
+    file's): else the parser's error, before any run."""
+    try:
+        name, overrides = parse_variant(text)
+        if config is None:
+            from gyropto_ros.control import load_controller_config
+
+            config = load_controller_config()
+        config.replace(**dict(overrides))
+    except Exception as e:  # a malformed item, a bad key or value
+        p.error(f"{text}: {e}")
+    return name, overrides
+
+
 def _job(item):
     name, overrides, case, sea, duration = item
     r = evaluate.run_policy(evaluate.Run(sea, case, "law", duration=duration, overrides=overrides))
@@ -157,18 +172,10 @@ def merged_runs(paths, variants: list, cases, duration: float, seas) -> list[dic
 
 def main(argv=None) -> int:
     p, args, names = tuning_arguments(__doc__, "log/tune_law.json", argv, seeds=True)
-    try:
-        variants = [parse_variant(v) for v in args.variant]
-    except ValueError as e:
-        p.error(str(e))
     from gyropto_ros.control import load_controller_config
 
     config = load_controller_config()
-    for _, overrides in variants:
-        try:
-            config.replace(**dict(overrides))
-        except Exception as e:  # a bad key or value: refuse before any run
-            p.error(f"variant {overrides}: {e}")
+    variants = [checked_variant(p, v, config) for v in args.variant]
     seas = evaluate.tuning_seas(tuple(dict.fromkeys(args.seeds)))
     clash = evaluate.check_disjoint(seas, evaluate.held_out_seas())
     if clash:
