@@ -38,8 +38,9 @@
     law_identify_window: 2.0         # [s] online identification of Jp and c_g for the lock margin; 0 = off
     law_identify_memory: 120.0       # [s] its forgetting time constant (and the float inertia's, below)
     law_identify_min_time: 20.0      # [s] of data before the identified Jp/c_g (and float inertia) is used
-    law_identify_rate_span: 2        # samples each side of the identifications' central-difference rates; longer
+    law_identify_rate_span: 2        # samples each side of the identifications' rates; a longer central difference
                                      #     reads the driver's gain better with noisy encoders and costs the control
+    law_identify_rate_method: central  # central differences | quartic (a Savitzky-Golay slope over the span)
     law_identify_float_window: 1.0   # [s] online identification of the float's inertia for the predictive mode's
                                      #     model (needs the wave preview); 0 = off (the device file's float)
     law_identify_float_fit: inertia  # J1 alone | joint (J1 and the gyroscopic moment's Jp) | joint_driver

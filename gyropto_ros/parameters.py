@@ -181,12 +181,17 @@ CONTROLLER = (
           dynamic=True),
     Param("law_identify_min_time", "windows' length behind the identification before its Jp/c_g is used (and "
           "only within 1/2–2 × the configured ratio); the same for the float's inertia", "s", ge=0, dynamic=True),
-    Param("law_identify_rate_span", "samples each side of the central differences that give the identifications' "
-          "rates (Jp and c_g; the float's inertia): encoder noise on a rate biases what it identifies toward 0, "
-          "a longer span takes noise out and adds the difference's own error (a factor 1 − (span ω Δt)²/6 on a "
-          "motion of ω rad/s); longer spans read the driver's gain better but cost the control (docs/control.md "
-          "§2)",
+    Param("law_identify_rate_span", "samples each side of the identifications' rates (Jp and c_g; the float's "
+          "inertia; law_identify_rate_method says how they are taken): encoder noise on a rate biases what it "
+          "identifies toward 0, a longer span takes noise out and, for central differences, adds the difference's "
+          "own error (a factor 1 − (span ω Δt)²/6 on a motion of ω rad/s); longer central differences read the "
+          "driver's gain better but cost the control (docs/control.md §2)",
           integer=True, ge=1, le=20, dynamic=True),
+    Param("law_identify_rate_method", "how the identifications' rates come from the 2·span + 1 samples about "
+          "them: central (the difference of the ends) or quartic (the slope of a least-squares quartic through "
+          "them, a Savitzky-Golay differentiator: its error is of order (span ω Δt)⁴, so a long span takes the "
+          "noise out without reading the rates slow)",
+          choices=("central", "quartic"), dynamic=True),
     Param("law_identify_float_window", "window of the online identification of the float's inertia J1 from the "
           "encoders and the wave preview (the float's equations integrated over it, the model's hydrodynamics); "
           "the predictive mode's model then uses it (within 1/2–2 × the device file's); 0: off (the device "

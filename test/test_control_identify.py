@@ -5,10 +5,11 @@ from __future__ import annotations
 import math
 import random
 
+import numpy as np
 import pytest
 
 from gyropto_ros.control import load_controller_config
-from gyropto_ros.control.identify import PlantIdentifier
+from gyropto_ros.control.identify import PlantIdentifier, slope_weights
 from gyropto_ros.control.law import CouplingLaw
 
 JP, CG, N = 0.08, 9.6e-4, 22.54
@@ -178,6 +179,59 @@ def test_the_law_takes_a_new_rate_span_at_run_time_and_restarts_the_stream(strea
     law.observe_plant(stamp, positions, cc)
     assert law.identifier.span == 6
     assert len(law.identifier.samples) == 1 and law.identifier.start is None  # the samples in flight are gone
+    for stamp, positions, cc in stream[1001:]:
+        law.observe_plant(stamp, positions, cc)
+    assert law.identifier.estimate()[0] == pytest.approx(JP, rel=0.02)
+
+
+@pytest.mark.parametrize("span", [1, 2, 3, 8, 12, 20])
+def test_the_quartic_slope_is_exact_on_quartics_and_the_central_difference_on_lines(span):
+    k = np.arange(-span, span + 1, dtype=float)
+    quartic = np.array(slope_weights(span, "quartic"))
+    central = np.array(slope_weights(span, "central"))
+    assert central[0] == -1.0 and central[-1] == 1.0 and not central[1:-1].any()
+    # rate = Σ c_k x_k / (t_span − t_−span), the samples at t_k = k: d/dt of each power at t = 0
+    for power in range(min(4, 2 * span) + 1):
+        assert float(quartic @ k**power) / (2 * span) == pytest.approx(1.0 if power == 1 else 0.0, abs=1e-9)
+    if span == 1:
+        np.testing.assert_allclose(quartic, central, atol=1e-12)  # three samples: the difference itself
+    # on a sinusoid of ω Δt = 0.02 the central difference over 12 reads 1 % slow, the quartic to 1e-5
+    if span == 12:
+        x = np.sin(0.02 * k + 0.3)
+        exact = 0.02 * math.cos(0.3)
+        assert float(central @ x) / (2 * span) / exact - 1 == pytest.approx(-(span * 0.02) ** 2 / 6, rel=0.01)
+        assert abs(float(quartic @ x) / (2 * span) / exact - 1) < 1e-5
+
+
+@pytest.mark.parametrize(("span", "method"), [(0, "central"), (2, "cubic"), (-3, "quartic")])
+def test_a_bad_span_or_method_is_refused(span, method):
+    with pytest.raises(ValueError, match="must be >= 1"):
+        slope_weights(span, method)
+
+
+def test_a_quartic_slope_over_a_long_span_takes_the_noise_out_of_jp(stream):
+    rough = noisy(stream, 0.01)
+    short, _ = identified(rough).estimate()
+    ident = PlantIdentifier(2.0, 120.0, span=12, method="quartic")
+    for stamp, positions, cc in rough:
+        ident.observe(stamp, positions, cc)
+    jp, cg = ident.estimate()
+    assert short < JP * 0.6 and abs(jp / JP - 1) < 0.05, (short, jp)
+    assert cg == pytest.approx(CG, rel=0.03)
+
+
+def test_the_law_takes_a_new_rate_method_at_run_time_and_restarts_the_stream(stream):
+    config = load_controller_config().replace(law_identify_window=2.0)
+    assert config.law_identify_rate_method == "central"
+    law = CouplingLaw(config)
+    for stamp, positions, cc in stream[:1000]:
+        law.observe_plant(stamp, positions, cc)
+    law.config = config.replace(law_identify_rate_method="quartic")
+    law.observe_plant(*stream[1000])
+    ident = law.identifier
+    assert (ident.span, ident.method) == (config.law_identify_rate_span, "quartic")
+    assert ident.weights == slope_weights(config.law_identify_rate_span, "quartic")
+    assert len(ident.samples) == 1 and ident.start is None  # the samples in flight are gone
     for stamp, positions, cc in stream[1001:]:
         law.observe_plant(stamp, positions, cc)
     assert law.identifier.estimate()[0] == pytest.approx(JP, rel=0.02)

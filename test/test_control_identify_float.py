@@ -99,6 +99,19 @@ def test_encoder_noise_biases_both_fits_with_short_differences_and_a_longer_span
     assert abs(clean.float.estimate() / simulated - 1) < 0.02
 
 
+def test_a_quartic_slope_over_a_long_span_reads_the_float_without_the_long_difference_s_bias():
+    """A central difference over 12 samples each side reads the float's rates slow and J1 about 1 % heavy, with
+    or without noise; a quartic slope over the same samples neither that nor the short difference's noise."""
+    for noise in (0.0, 1.3e-3):
+        long, _, simulated = fed_planner(identify=(1.0, 120.0, 20.0, "inertia", 12), noise=noise)
+        quartic, _, _ = fed_planner(identify=(1.0, 120.0, 20.0, "inertia", 12, "quartic"), noise=noise)
+        assert (quartic.float.span, quartic.float.method) == (12, "quartic")
+        assert long.float.estimate() / simulated - 1 > 0.01, long.float.estimate()
+        assert abs(quartic.float.estimate() / simulated - 1) < 0.005, quartic.float.estimate()
+        j1, jp = quartic.float.joint()
+        assert abs(j1 / simulated - 1) < 0.02 and abs(jp / 0.1 - 1) < 0.05, (j1, jp)
+
+
 def test_a_new_rate_span_starts_the_next_window_afresh_and_keeps_the_rows():
     planner, _, _ = fed_planner(until=30.0)
     ident = planner.float
@@ -108,6 +121,12 @@ def test_a_new_rate_span_starts_the_next_window_afresh_and_keeps_the_rows():
     assert ident.start is not None  # the same span: nothing changes
     ident.configure(1.0, 120.0, 6)
     assert ident.span == 6 and ident.start is None and (ident.xx, ident.weight) == (rows, weight)
+    ident.start = 0
+    ident.configure(1.0, 120.0, 6, "quartic")  # a new method alike
+    assert ident.method == "quartic" and ident.start is None and (ident.xx, ident.weight) == (rows, weight)
+    with pytest.raises(ValueError):
+        ident.configure(1.0, 120.0, 6, "cubic")
+    assert (ident.span, ident.method) == (6, "quartic")  # a bad one changes nothing
 
 
 def test_joint_driver_takes_the_ratio_of_the_two_jp_as_the_driver_s_gain_and_joint_does_not():

@@ -305,7 +305,7 @@ def controller_commands(plan_model, wave: bool, duration: float = 30.0, delay: f
     return core, np.array(out)
 
 
-def test_the_controller_gives_the_planner_its_float_fit_rate_span_and_ensemble_from_the_configuration(monkeypatch):
+def test_the_controller_gives_the_planner_its_float_fit_rates_and_ensemble_from_the_configuration(monkeypatch):
     from gyropto_ros.control.predict import Planner
 
     seen = []
@@ -319,14 +319,16 @@ def test_the_controller_gives_the_planner_its_float_fit_rate_span_and_ensemble_f
     monkeypatch.setattr(Planner, "request", recorded)
     plant, _, t, states = run()
     core = Controller(plan_config().replace(law_identify_float_fit="joint_driver", law_plan_ensemble_spread=0.02,
-                                            law_identify_rate_span=5), plan_model=plant.model)
+                                            law_identify_rate_span=5, law_identify_rate_method="quartic"),
+                      plan_model=plant.model)
     sent = 0
     for k in range(int(10.0 / PERIOD)):
         sent = feed_preview(core, sent, t[k] + 12.0)
         core.on_measurement(t[k], measured(plant.model, states[k]), 0.01)
     made = [s for s in seen if s[2] is not None]
-    assert made and all(s[0][3:] == ("joint_driver", 5) and s[1] == 0.02 for s in seen)
+    assert made and all(s[0][3:] == ("joint_driver", 5, "quartic") and s[1] == 0.02 for s in seen)
     assert made[-1][2] == (0.98, 1.0, 1.02)
+    assert (core.planner.float.span, core.planner.float.method) == (5, "quartic")
 
 
 def test_joint_driver_warned_fits_j1_alone_until_the_driver_gain_warning_holds(monkeypatch):

@@ -51,7 +51,8 @@ class ControllerConfig:
     law_identify_window: float  # [s] window of the online (Jp, c_g) identification; 0: off (the margin uses Jp, c_g)
     law_identify_memory: float  # [s] forgetting time constant of the identifications
     law_identify_min_time: float  # [s] of windows before the identified Jp/c_g (and J1) is used
-    law_identify_rate_span: int  # samples each side of the identifications' central-difference rates
+    law_identify_rate_span: int  # samples each side of the identifications' rates
+    law_identify_rate_method: str  # "central" | "quartic": the rates' difference or Savitzky-Golay slope
     law_identify_float_window: float  # [s] window of the float inertia's identification (predictive mode); 0: off
     law_identify_float_fit: str  # "inertia" | "joint" | "joint_driver" | "joint_driver_warned": the float's fit
     law_driver_gain_tolerance: float  # the diagnostics warn when the driver's gain estimate is off 1 by more; 0: never

@@ -216,7 +216,7 @@ class Controller:
                                           c.law_plan_delay, c.law_plan_peak_frequency,
                                           identify_float=(c.law_identify_float_window, c.law_identify_memory,
                                                           c.law_identify_min_time, self._float_fit(),
-                                                          c.law_identify_rate_span),
+                                                          c.law_identify_rate_span, c.law_identify_rate_method),
                                           spread=c.law_plan_ensemble_spread)
                 if request is None:
                     planner.drop()  # no preview (or no state yet): the law's own target

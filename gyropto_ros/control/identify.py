@@ -10,15 +10,17 @@ integrated over a window [a, b]:
 
     Jp · Δ(ϑ̇ + u) + c_g · Δϑ = −∫ c_c d(ϑ − θ)
 
-is linear in (Jp, c_g), with c_c the command in effect over each sample interval. Every angle is measured
-(float pitch and yaw, ring, spin axis, flywheel); the rates at the window's ends are central differences over
-``span`` samples each side (``law_identify_rate_span``, ``HALF_SPAN`` by default), so the identification runs
-``span`` samples behind the stream. A rate's noise is the encoders' over the difference's length, and noise on
-a regressor biases a least-squares coefficient toward 0: with noisy encoders a longer span trades it for the
-difference's own error, a factor 1 − (span ω Δt)²/6 on a motion of ω rad/s sampled every Δt s. Each
-window adds one row to least-squares normal equations that forget with time constant ``memory``. The float's
-term u (the gyroscopic torque on the flywheel) is what makes this work: a steady balance without it,
-c_c |slip| = c_g |ϑ̇|, gave c_g 40–150 % high.
+is linear in (Jp, c_g), with c_c the command in effect over each sample interval. Every angle is measured (float
+pitch and yaw, ring, spin axis, flywheel); the rates at the window's ends are central differences over ``span``
+samples each side (``law_identify_rate_span``, ``HALF_SPAN`` by default), so the identification runs ``span``
+samples behind the stream. A rate's noise is the encoders' over the difference's length, and noise on a regressor
+biases a least-squares coefficient toward 0: with noisy encoders a longer span trades it for the difference's own
+error, a factor 1 − (span ω Δt)²/6 on a motion of ω rad/s sampled every Δt s. The ``quartic`` method
+(``law_identify_rate_method``) takes instead the slope of a least-squares quartic through the 2 span + 1 samples (a
+Savitzky–Golay differentiator, ``slope_weights``), whose error is of order (span ω Δt)⁴: a long span's noise
+reduction without its slow reading. Each window adds one row to least-squares normal equations that forget with
+time constant ``memory``. The float's term u (the gyroscopic torque on the flywheel) is what makes this work: a
+steady balance without it, c_c |slip| = c_g |ϑ̇|, gave c_g 40–150 % high.
 
 A miscalibrated coupling driver (applied c_c = g × command) scales both estimates by 1/g and leaves their ratio
 Jp/c_g, the one the lock margin uses, unchanged.
@@ -27,10 +29,14 @@ Jp/c_g, the one the lock margin uses, unchanged.
 from __future__ import annotations
 
 import math
+from functools import lru_cache
+
+import numpy as np
 
 from gyropto_ros.control.health import wrap_angle
 
 HALF_SPAN = 2  # samples each side of a central difference, unless a span is given
+RATE_METHODS = ("central", "quartic")  # how a rate comes from the 2 span + 1 samples about it (``slope_weights``)
 MAX_GAP = 0.05  # [s] a longer gap between samples restarts the stream (an angle could have wrapped unseen)
 IDENTIFIED_RANGE = (0.5, 2.0)  # an identified value (Jp/c_g, J1) is used only within this factor of the configured
 MIN_INDEPENDENCE = 1e-3  # 1 − ρ² of the two regressors below this: the rows do not separate Jp from c_g
@@ -41,13 +47,40 @@ def in_identified_range(ratio: float) -> bool:
     """An identified value over the configured one (or a gain) within ``IDENTIFIED_RANGE`` (NaN: not)."""
     return IDENTIFIED_RANGE[0] <= ratio <= IDENTIFIED_RANGE[1]
 
+
+@lru_cache(maxsize=64)
+def slope_weights(span: int, method: str) -> tuple[float, ...]:
+    """The weights c_k (k = −span … span) of a rate at the middle of 2 ``span`` + 1 samples x_k equally spaced
+    from t_−span to t_span: rate = Σ c_k x_k / (t_span − t_−span). ``central``: the central difference, −1 and +1
+    at the ends. ``quartic``: the slope at the middle of the least-squares polynomial of degree min(4, 2 span)
+    through the samples (Savitzky–Golay; at span 1 the central difference), exact on quartics: its error on a
+    motion of ω rad/s sampled every Δt s is of order (span ω Δt)⁴, where the central difference's is
+    (span ω Δt)²/6."""
+    span = int(span)
+    if span < 1 or method not in RATE_METHODS:
+        raise ValueError(f"a rate over {span} samples each side by {method!r}: the span must be >= 1 and the "
+                         f"method one of {', '.join(RATE_METHODS)}")
+    if method == "central":
+        return (-1.0,) + (0.0,) * (2 * span - 1) + (1.0,)
+    k = np.arange(-span, span + 1, dtype=float)
+    vandermonde = np.vander(k, min(4, 2 * span) + 1, increasing=True)
+    per_sample = np.linalg.pinv(vandermonde)[1]  # d/dk of the fit at k = 0
+    return tuple(float(c) for c in per_sample * (2 * span))  # per (t_span − t_−span) = 2 span sample periods
+
 class PlantIdentifier:
     """Least-squares (Jp, c_g) from windows of ``window`` s, forgetting with time constant ``memory`` s."""
 
-    def __init__(self, window: float, memory: float, span: int = HALF_SPAN):
-        self.window, self.memory, self.span = float(window), float(memory), int(span)
+    def __init__(self, window: float, memory: float, span: int = HALF_SPAN, method: str = "central"):
+        self.window, self.memory = float(window), float(memory)
         self.a00 = self.a01 = self.a11 = self.b0 = self.b1 = 0.0  # normal equations
         self.weight = 0.0  # [s] of windows behind them (forgotten alike)
+        self.set_rates(span, method)
+
+    def set_rates(self, span: int, method: str = "central") -> None:
+        """The rates over ``span`` samples each side by ``method`` (``slope_weights``); the samples in flight are
+        forgotten, the normal equations kept."""
+        self.weights = slope_weights(span, method)
+        self.span, self.method = int(span), method
         self.break_stream()
 
     def break_stream(self) -> None:
@@ -81,17 +114,23 @@ class PlantIdentifier:
             del samples[0]
         first, mid, last, before = samples[0], samples[self.span], samples[-1], samples[self.span - 1]
         self.slip_work += mid[6] * ((mid[5] - mid[4]) - (before[5] - before[4]))
+        if self.start is not None and mid[0] - self.start[0] < self.window:
+            return  # the rates are needed only at the windows' ends
         dt = last[0] - first[0]
-        rate_pitch, rate_yaw = (last[1] - first[1]) / dt, (last[2] - first[2]) / dt
-        flywheel_rate = (last[5] - first[5]) / dt
+        if self.method == "central":
+            rate_pitch, rate_yaw = (last[1] - first[1]) / dt, (last[2] - first[2]) / dt
+            flywheel_rate = (last[5] - first[5]) / dt
+        else:
+            w = self.weights
+            rate_pitch = sum(c * (s[1] - mid[1]) for c, s in zip(w, samples, strict=True)) / dt
+            rate_yaw = sum(c * (s[2] - mid[2]) for c, s in zip(w, samples, strict=True)) / dt
+            flywheel_rate = sum(c * (s[5] - mid[5]) for c, s in zip(w, samples, strict=True)) / dt
         absolute = flywheel_rate + rate_pitch * math.sin(mid[3]) + rate_yaw * math.cos(mid[3])  # ϑ̇ + u
         here = (mid[0], absolute, mid[5], self.slip_work)
         if self.start is None:
             self.start = here
             return
         length = here[0] - self.start[0]
-        if length < self.window:
-            return
         x0, x1, y = here[1] - self.start[1], here[2] - self.start[2], -(here[3] - self.start[3])
         forget = math.exp(-length / self.memory)
         self.a00 = forget * self.a00 + x0 * x0

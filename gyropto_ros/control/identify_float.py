@@ -17,15 +17,16 @@ linear in J1 and Jp together:
 
     J1 · Δφ̇1 + Jp · Δ[sinψ (u + ϑ̇)] = −K1 ∫φ1 dt − ∫C·x dt − D Δφ1 + ∫M1 dt − A33∞ Δφ̇1 + Jd Δ[sinψ u]
 
-so the same rows give J1 alone with a given Jp (``estimate``: the law's, identified or configured, as each
-update had it) or J1 and Jp fitted together (``joint``). The Jp of the joint fit is the gyroscopic moment's: a
-coupling driver that applies g × its command scales the flywheel's identification (``identify.PlantIdentifier``:
-Jp/g, c_g/g) but not this one, so their ratio measures g. The rates at the window's ends are central differences
-over ``span`` samples each side (as ``identify.PlantIdentifier``'s, the same ``law_identify_rate_span``); the
-integrals are trapezoids over the samples. Everything else is the model's: K1, K3, the added masses and the
-radiation realisation (the hydrodynamics the controller is given), the radiation states the observer integrates
-from the float's rates (``predict.StateObserver``) and the excitation of the wave preview by the model's impulse
-response (``ElevationExcitation``, on the preview's grid).
+so the same rows give J1 alone with a given Jp (``estimate``: the law's, identified or configured, as each update
+had it) or J1 and Jp fitted together (``joint``). The Jp of the joint fit is the gyroscopic moment's: a coupling
+driver that applies g × its command scales the flywheel's identification (``identify.PlantIdentifier``: Jp/g,
+c_g/g) but not this one, so their ratio measures g. The rates at the window's ends are central differences over
+``span`` samples each side, or quartic slopes over them (as ``identify.PlantIdentifier``'s, the same
+``law_identify_rate_span`` and ``law_identify_rate_method``); the integrals are trapezoids over the samples.
+Everything else is the model's: K1, K3, the added masses and the radiation realisation (the hydrodynamics the
+controller is given), the radiation states the observer integrates from the float's rates
+(``predict.StateObserver``) and the excitation of the wave preview by the model's impulse response
+(``ElevationExcitation``, on the preview's grid).
 
 So J1 identified is the float's inertia as the model's hydrodynamics see it: an error in K1 or in the
 excitation ends up in it, which on a rig makes it an effective inertia, right for the model's motion rather
@@ -41,15 +42,16 @@ import math
 
 import numpy as np
 
-from gyropto_ros.control.identify import HALF_SPAN, MIN_INDEPENDENCE, in_identified_range
+from gyropto_ros.control.identify import HALF_SPAN, MIN_INDEPENDENCE, in_identified_range, slope_weights
 
 
 class FloatIdentifier:
     """Least-squares J1 [kg m²] of the ``model``'s float from windows of ``window`` s, forgetting with time
     constant ``memory`` s; ``update`` takes the samples an observer logged since the last call."""
 
-    def __init__(self, model, window: float, memory: float, span: int = HALF_SPAN):
-        self.window, self.memory, self.span = float(window), float(memory), int(span)
+    def __init__(self, model, window: float, memory: float, span: int = HALF_SPAN, method: str = "central"):
+        self.window, self.memory = float(window), float(memory)
+        self.span, self.method, self.weights = int(span), method, slope_weights(span, method)
         hydro, device = model.hydro, model.device
         self.stiffness = (float(hydro.stiffness_pitch), float(hydro.stiffness_yaw))
         self.added = (float(hydro.added_mass_pitch), float(hydro.added_mass_yaw))
@@ -64,12 +66,14 @@ class FloatIdentifier:
         self.start: int | None = None  # the observer's sample that opens the next window
         self.epoch = None  # the observer's ``resets`` when ``start`` was set
 
-    def configure(self, window: float, memory: float, span: int = HALF_SPAN) -> None:
-        """The windows' length and memory [s], and the rates' span [samples each side]; a new span starts the next
-        window afresh (the rows so far stand)."""
+    def configure(self, window: float, memory: float, span: int = HALF_SPAN, method: str = "central") -> None:
+        """The windows' length and memory [s], and the rates' span [samples each side] and method
+        (``identify.slope_weights``); a new span or method starts the next window afresh (the rows so far
+        stand)."""
         self.window, self.memory = float(window), float(memory)
-        if int(span) != self.span:
-            self.span, self.start = int(span), None
+        if (int(span), method) != (self.span, self.method):
+            self.weights = slope_weights(span, method)  # (a bad one raises before anything changes)
+            self.span, self.method, self.start = int(span), method, None
 
     def estimate(self) -> float | None:
         """J1 [kg m²] of the rows so far, each with the Jp its update was given in G; None before any."""
@@ -137,7 +141,7 @@ class FloatIdentifier:
         bounds = np.array([begin] + ends)  # the windows' ends: [bounds[i], bounds[i + 1]]
         t = stamps[bounds]
         excitation_integral = self._excitation_integrals(preview, excitation, t)
-        rates = _rates(stamps, angles, bounds, span)
+        rates = _rates(stamps, angles, bounds, span, None if self.method == "central" else self.weights)
         spans = np.diff(stamps)
         psi = angles[bounds, 2]
         u = rates[:, 0] * np.sin(psi) + rates[:, 1] * np.cos(psi)
@@ -203,8 +207,11 @@ def _cumulative(values, spans) -> np.ndarray:
     return np.concatenate(([0.0], np.cumsum(0.5 * (values[1:] + values[:-1]) * spans)))
 
 
-def _rates(stamps, angles, at, span: int) -> np.ndarray:
-    """Central-difference rates [rad/s] of the five angles at the samples ``at``, over ``span`` samples each
-    side."""
+def _rates(stamps, angles, at, span: int, weights=None) -> np.ndarray:
+    """Rates [rad/s] of the five angles at the samples ``at`` over ``span`` samples each side: central
+    differences, or with ``weights`` (``identify.slope_weights``) Σ c_k angle_k over the same length."""
     before, after = at - span, at + span
-    return (angles[after] - angles[before]) / (stamps[after] - stamps[before])[:, None]
+    if weights is None:
+        return (angles[after] - angles[before]) / (stamps[after] - stamps[before])[:, None]
+    around = angles[at[:, None] + np.arange(-span, span + 1)] - angles[at][:, None, :]  # (windows' ends, k, angle)
+    return np.einsum("k,ika->ia", np.asarray(weights), around) / (stamps[after] - stamps[before])[:, None]

@@ -64,7 +64,7 @@ class CouplingLaw:
         self.config = config
         self.state = LawState()
         self.identifier = PlantIdentifier(config.law_identify_window or 1.0, config.law_identify_memory,
-                                          config.law_identify_rate_span)
+                                          config.law_identify_rate_span, config.law_identify_rate_method)
 
     def reset(self) -> None:
         """Forget the speed filters (after an estimator re-initialisation); the held target and the float's
@@ -167,9 +167,8 @@ class CouplingLaw:
             return
         if (ident.window, ident.memory) != (c.law_identify_window, c.law_identify_memory):  # set at run time
             ident.window, ident.memory = c.law_identify_window, c.law_identify_memory
-        if ident.span != c.law_identify_rate_span:  # set at run time: the samples in flight had the old span
-            ident.span = int(c.law_identify_rate_span)
-            ident.break_stream()
+        if (ident.span, ident.method) != (c.law_identify_rate_span, c.law_identify_rate_method):  # set at run time:
+            ident.set_rates(int(c.law_identify_rate_span), c.law_identify_rate_method)  # a new stream
         if not all(abs(float(a)) <= 1.0e9 for a in positions[:5]):  # NaN or no float encoders: no row
             ident.break_stream()
             return

@@ -496,7 +496,7 @@ class Planner:
                 candidates=CANDIDATES, identify_float: tuple | None = None, spread: float = 0.0) -> Request | None:
         """What a choice at ``stamp`` [s] needs (``Request``), the next one due ``every`` s later; None when the
         state estimate or the preview is not there (``can_choose``). ``identify_float``: (window [s], memory [s],
-        min time [s], fit[, the rates' span in samples each side]) of the float's identification
+        min time [s], fit[, the rates' span in samples each side[, their method]]) of the float's identification
         (``FloatIdentifier``: the samples since the last request go in; fit "inertia": the model takes J1 alone,
         "joint": the J1 of J1 and Jp fitted together,
         "joint_driver": that J1 and the two Jp's ratio as the coupling driver's gain), or None (or a window of 0):
@@ -508,8 +508,8 @@ class Planner:
         self.next_choice = stamp + every
         float_inertia, driver_gain = self.model.device.inertia_float, 1.0
         if identify_float is not None and identify_float[0] > 0.0:
-            window, memory, min_time, fit, *span = identify_float
-            self.float.configure(window, memory, *span)
+            window, memory, min_time, fit, *rates = identify_float
+            self.float.configure(window, memory, *rates)
             try:
                 self.float.update(self.observer, self.preview, self.filter, plant[0])
             except Exception as exc:  # noqa: BLE001 - the identification is optional: its rows so far stand
