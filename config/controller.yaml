@@ -48,6 +48,8 @@
     law_driver_gain_tolerance: 0.0   # warn when the driver's gain estimate is off 1 by more; 0 = never. Off: with
                                      #     encoder noise x 3 a sound driver reads up to 1.39 (docs/rig.md), so set it
                                      #     on a rig once its own scatter is seen (0.15 in the batch twin's encoders)
+    law_driver_gain_span: 0          # the driver's gain read by a second identification pair, quartic slopes over
+                                     #     this many samples each side (the control's pair untouched); 0 = that pair
     law_plan_every: 4.0              # [s] predictive mode (needs wave/elevation ≥ horizon + 2.1 s ahead): a choice of
                                      #     c_c this often; 0 = off. 4 s with the horizon below: docs/control.md §2
     law_plan_horizon: 16.0           # [s] how far ahead the device model runs per candidate c_c

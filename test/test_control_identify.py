@@ -235,3 +235,21 @@ def test_the_law_takes_a_new_rate_method_at_run_time_and_restarts_the_stream(str
     for stamp, positions, cc in stream[1001:]:
         law.observe_plant(stamp, positions, cc)
     assert law.identifier.estimate()[0] == pytest.approx(JP, rel=0.02)
+
+
+def test_the_law_s_driver_gain_reader_identifies_its_own_flywheel_with_quartic_slopes(stream):
+    rough = noisy(stream, 0.01)
+    config = load_controller_config().replace(law_identify_window=2.0)
+    off, on = CouplingLaw(config), CouplingLaw(config.replace(law_driver_gain_span=12))
+    for k, (stamp, positions, cc) in enumerate(rough):
+        off.observe_plant(stamp, positions, cc)
+        on.observe_plant(stamp, positions, cc)
+        if k == 400:  # 2 s in: not min time of windows behind it
+            assert on.reader_flywheel() is None
+    assert off.gain_identifier is None and off.reader_flywheel() is None
+    assert on.identifier.estimate() == off.identifier.estimate()  # the control's pair untouched
+    assert on.identifier.estimate()[0] < 0.6 * JP  # (its span 2 under this noise)
+    assert on.reader_flywheel() == pytest.approx(JP, rel=0.05)
+    # a sample with no float encoders breaks both streams
+    on.observe_plant(rough[-1][0] + 0.005, (math.nan,) * 5, 0.01)
+    assert not on.identifier.samples and not on.gain_identifier.samples

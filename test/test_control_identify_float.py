@@ -42,7 +42,7 @@ def measured(model, state, noise=None):
 
 
 def fed_planner(identify=(1.0, 120.0, 20.0, "inertia"), every: float = 4.0, until: float | None = None,
-                plant=(0.1, 8e-4), noise: float = 0.0):
+                plant=(0.1, 8e-4), noise: float = 0.0, gain_reader=None):
     """A planner of the configured device fed the lighter float's run (encoders, with Gaussian ``noise`` [rad]
     on their angles, and the preview ``AHEAD`` s ahead), asked for a choice's request every ``every`` s:
     (planner, the last request, the simulated J1)."""
@@ -57,7 +57,8 @@ def fed_planner(identify=(1.0, 120.0, 20.0, "inertia"), every: float = 4.0, unti
             sent += 1
         planner.observe(t[k], measured(simulated.model, states[k], rough))
         if k % int(every / PERIOD) == 0 and planner.can_choose(t[k], 8.0):
-            request = planner.request(t[k], 0.01, 0.01, plant, every, 8.0, 0.3, 0.1, identify_float=identify)
+            request = planner.request(t[k], 0.01, 0.01, plant, every, 8.0, 0.3, 0.1, identify_float=identify,
+                                      gain_reader=gain_reader)
     return planner, request, simulated.model.device.inertia_float
 
 
@@ -110,6 +111,21 @@ def test_a_quartic_slope_over_a_long_span_reads_the_float_without_the_long_diffe
         assert abs(quartic.float.estimate() / simulated - 1) < 0.005, quartic.float.estimate()
         j1, jp = quartic.float.joint()
         assert abs(j1 / simulated - 1) < 0.02 and abs(jp / 0.1 - 1) < 0.05, (j1, jp)
+
+
+def test_the_driver_gain_reader_s_quartic_pair_reads_a_sound_driver_near_1_where_noise_pushes_the_control_s_up():
+    """With 1.3 mrad on the angles the control's pair (span 2) reads a sound driver 15 % strong or more; the
+    reader's float identification (the joint fit, quartic slopes over 12 samples) over its own flywheel Jp (the
+    simulated 0.1 here) reads it within 5 %, and the model of a "joint_driver" choice takes the reader's."""
+    control, _, _ = fed_planner(identify=(1.0, 120.0, 20.0, "joint_driver"), noise=1.3e-3)
+    read, request, _ = fed_planner(identify=(1.0, 120.0, 20.0, "joint_driver"), noise=1.3e-3, gain_reader=(12, 0.1))
+    assert control.driver_gain > 1.15 and control.gain_float is None, control.driver_gain
+    assert abs(read.driver_gain - 1.0) < 0.05, read.driver_gain
+    assert read.float.joint() == control.float.joint()  # the control's identification untouched
+    assert request.plant[3] == read.driver_gain
+    # without the reader's flywheel Jp (its min time not behind it) there is no estimate
+    unread, _, _ = fed_planner(noise=1.3e-3, gain_reader=(12, None))
+    assert math.isnan(unread.driver_gain) and unread.gain_float.weight > 20.0
 
 
 def test_a_new_rate_span_starts_the_next_window_afresh_and_keeps_the_rows():

@@ -369,6 +369,37 @@ def test_joint_driver_warned_fits_j1_alone_until_the_driver_gain_warning_holds(m
     assert seen[0][0] == "inertia"
 
 
+def test_the_driver_gain_reader_reads_the_gain_by_its_own_pair_and_leaves_every_command_as_it_was():
+    plant, _, t, states = run()
+
+    def commands(span):
+        core = Controller(plan_config().replace(law_driver_gain_span=span, law_identify_min_time=5.0),
+                          plan_model=plant.model)
+        out, gains, sent = [], [], 0
+        for k in range(len(t)):
+            sent = feed_preview(core, sent, t[k] + 12.0)
+            out.append(core.on_measurement(t[k], measured(plant.model, states[k]), 0.01).coupling_cc)
+            gains.append(core.law.state.terms.get("plan_driver_gain_estimate", math.nan))
+        return core, np.array(out), np.array(gains)
+
+    off, off_commands, off_gains = commands(0)
+    on, on_commands, on_gains = commands(12)
+    assert np.array_equal(off_commands, on_commands)  # the control's identifications are untouched
+    assert off.law.gain_identifier is None and off.planner.gain_float is None
+    assert (on.law.gain_identifier.span, on.law.gain_identifier.method) == (12, "quartic")
+    assert (on.planner.gain_float.span, on.planner.gain_float.method) == (12, "quartic")
+    assert on.planner.gain_float.weight == off.planner.float.weight > 5.0  # the same windows, other rates
+    read = on_gains[np.isfinite(on_gains)]
+    assert read.size and abs(read[-1] - 1.0) < 0.05, read  # a sound driver, after 5 s of windows at first
+    assert not np.array_equal(read, off_gains[np.isfinite(off_gains)][-read.size:])  # its own estimate
+    expected = on.planner.gain_float.inertia_and_flywheel(5.0)[1] / on.law.reader_flywheel()
+    assert on_gains[-1] == pytest.approx(expected, rel=0.02)  # (the last request's, a few samples before)
+    # set to 0 at run time: the reader's rows are gone with the next sample
+    on.reconfigure(on.config.replace(law_driver_gain_span=0))
+    on.law.observe_plant(t[-1] + PERIOD, measured(plant.model, states[-1]), 0.01)
+    assert on.law.gain_identifier is None
+
+
 def test_without_the_wave_preview_the_predictive_mode_is_the_law_exactly():
     plant = run()[0]
     _, law = controller_commands(None, wave=False)

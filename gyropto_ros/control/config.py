@@ -56,6 +56,7 @@ class ControllerConfig:
     law_identify_float_window: float  # [s] window of the float inertia's identification (predictive mode); 0: off
     law_identify_float_fit: str  # "inertia" | "joint" | "joint_driver" | "joint_driver_warned": the float's fit
     law_driver_gain_tolerance: float  # the diagnostics warn when the driver's gain estimate is off 1 by more; 0: never
+    law_driver_gain_span: int  # the driver-gain reader's quartic slopes, samples each side; 0: the control's pair
     law_plan_every: float  # [s] predictive mode: a choice this often; 0: off
     law_plan_horizon: float  # [s] how far ahead the model runs
     law_plan_slack: float  # in-band share a candidate may lose against the best one

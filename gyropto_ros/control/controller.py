@@ -180,7 +180,7 @@ class Controller:
         if use[0] and use[1] and not why:
             self.law.observe_plant(stamp, positions, applied)
         else:
-            self.law.identifier.break_stream()
+            self.law.break_plant_streams()
         target = self.law.target(stamp, estimate)
         trusted = self._trusted(estimate)
         if self.planner is not None:
@@ -217,7 +217,9 @@ class Controller:
                                           identify_float=(c.law_identify_float_window, c.law_identify_memory,
                                                           c.law_identify_min_time, self._float_fit(),
                                                           c.law_identify_rate_span, c.law_identify_rate_method),
-                                          spread=c.law_plan_ensemble_spread)
+                                          spread=c.law_plan_ensemble_spread,
+                                          gain_reader=(c.law_driver_gain_span, self.law.reader_flywheel())
+                                          if c.law_driver_gain_span > 0 else None)
                 if request is None:
                     planner.drop()  # no preview (or no state yet): the law's own target
                 else:

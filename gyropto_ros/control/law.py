@@ -57,6 +57,20 @@ class LawState:
     terms: dict = field(default_factory=dict)
 
 
+def _observe(ident: PlantIdentifier, c: ControllerConfig, span, method: str, stamp: float, positions, applied: float,
+             finite: bool) -> None:
+    """One sample to ``ident``, its window, memory and rates first brought to the configuration's (set at run
+    time: new rates start a new stream); a sample with an angle not ``finite`` breaks the stream."""
+    if (ident.window, ident.memory) != (c.law_identify_window, c.law_identify_memory):
+        ident.window, ident.memory = c.law_identify_window, c.law_identify_memory
+    if (ident.span, ident.method) != (span, method):
+        ident.set_rates(int(span), method)
+    if not finite:
+        ident.break_stream()
+        return
+    ident.observe(stamp, positions, applied)
+
+
 class CouplingLaw:
     """Maps estimates to a c_c target; the rate limit lives in ``limit`` so every command path uses it."""
 
@@ -65,12 +79,13 @@ class CouplingLaw:
         self.state = LawState()
         self.identifier = PlantIdentifier(config.law_identify_window or 1.0, config.law_identify_memory,
                                           config.law_identify_rate_span, config.law_identify_rate_method)
+        self.gain_identifier: PlantIdentifier | None = None  # the driver-gain reader's (``law_driver_gain_span``)
 
     def reset(self) -> None:
         """Forget the speed filters (after an estimator re-initialisation); the held target and the float's
         motion statistics are kept."""
         s = self.state
-        self.identifier.break_stream()
+        self.break_plant_streams()
         self.state = LawState(held=s.held, tilt_stamp=s.tilt_stamp, tilt_mean=s.tilt_mean, tilt_square=s.tilt_square,
                               tilt_weight=s.tilt_weight, lock_phasor=s.lock_phasor,
                               utilisation_peak=s.utilisation_peak, utilisation_factor=s.utilisation_factor)
@@ -161,18 +176,36 @@ class CouplingLaw:
 
     def observe_plant(self, stamp: float, positions, applied: float) -> None:
         """Feed an accepted sample (all five angles, contract order, and the c_c in effect up to it) to the
-        plant identification; nothing is kept while ``law_identify_window`` is 0."""
-        c, ident = self.config, self.identifier
+        plant identification, and to the driver-gain reader's with ``law_driver_gain_span`` > 0 (quartic slopes
+        over that span); nothing is kept while ``law_identify_window`` is 0."""
+        c = self.config
         if c.law_identify_window == 0.0:
             return
-        if (ident.window, ident.memory) != (c.law_identify_window, c.law_identify_memory):  # set at run time
-            ident.window, ident.memory = c.law_identify_window, c.law_identify_memory
-        if (ident.span, ident.method) != (c.law_identify_rate_span, c.law_identify_rate_method):  # set at run time:
-            ident.set_rates(int(c.law_identify_rate_span), c.law_identify_rate_method)  # a new stream
-        if not all(abs(float(a)) <= 1.0e9 for a in positions[:5]):  # NaN or no float encoders: no row
-            ident.break_stream()
+        finite = all(abs(float(a)) <= 1.0e9 for a in positions[:5])  # NaN or no float encoders: no row
+        _observe(self.identifier, c, c.law_identify_rate_span, c.law_identify_rate_method, stamp, positions,
+                 applied, finite)
+        if c.law_driver_gain_span == 0:
+            self.gain_identifier = None  # off: its rows go; on again, it starts afresh
             return
-        ident.observe(stamp, positions, applied)
+        if self.gain_identifier is None:
+            self.gain_identifier = PlantIdentifier(c.law_identify_window, c.law_identify_memory,
+                                                   int(c.law_driver_gain_span), "quartic")
+        _observe(self.gain_identifier, c, c.law_driver_gain_span, "quartic", stamp, positions, applied, finite)
+
+    def break_plant_streams(self) -> None:
+        """Forget the samples in flight of the plant identifications (the rows are kept)."""
+        self.identifier.break_stream()
+        if self.gain_identifier is not None:
+            self.gain_identifier.break_stream()
+
+    def reader_flywheel(self) -> float | None:
+        """The driver-gain reader's flywheel Jp [kg m²] (the coupling driver's g scales it by 1/g) once
+        ``law_identify_min_time`` of windows is behind it; None before, or with the reader off."""
+        reader = self.gain_identifier
+        if reader is None or reader.weight < self.config.law_identify_min_time:
+            return None
+        found = reader.estimate()
+        return found[0] if found is not None and found[0] > 0.0 else None
 
     def plant(self) -> tuple[float, float]:
         """(Jp [kg m²], c_g [N m s]) the law uses: identified (``observe_plant``) once ``law_identify_min_time`` of

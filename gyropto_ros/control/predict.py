@@ -435,6 +435,7 @@ class Planner:
         self.preview = WavePreview()
         self.filter = ElevationExcitation(model.hydro, self.preview.sample_period)
         self.float = FloatIdentifier(model, 1.0, 120.0)  # window and memory set by each request that uses it
+        self.gain_float: FloatIdentifier | None = None  # the driver-gain reader's (a request's ``gain_reader``)
         self.float_failures = 0  # its updates that raised (the rows before stand; the model keeps what it had)
         self.driver_gain = math.nan  # the coupling driver's gain the float's identification gives (NaN: none yet)
         self.last_float_failure = ""
@@ -493,7 +494,8 @@ class Planner:
 
     def request(self, stamp: float, command: float, held: float, plant: tuple[float, float], every: float,
                 horizon: float, slack: float, rate_max: float, delay: float = 0.0, peak_frequency: float = 0.0,
-                candidates=CANDIDATES, identify_float: tuple | None = None, spread: float = 0.0) -> Request | None:
+                candidates=CANDIDATES, identify_float: tuple | None = None, spread: float = 0.0,
+                gain_reader: tuple | None = None) -> Request | None:
         """What a choice at ``stamp`` [s] needs (``Request``), the next one due ``every`` s later; None when the
         state estimate or the preview is not there (``can_choose``). ``identify_float``: (window [s], memory [s],
         min time [s], fit[, the rates' span in samples each side[, their method]]) of the float's identification
@@ -501,8 +503,12 @@ class Planner:
         "joint": the J1 of J1 and Jp fitted together,
         "joint_driver": that J1 and the two Jp's ratio as the coupling driver's gain), or None (or a window of 0):
         the model's own J1 and a gain of 1. ``spread`` > 0: each candidate is scored by the mean over models whose
-        J1 is × (1 − spread, 1, 1 + spread) (an ensemble, for a J1 known to a few per cent). Cheap: the fit, the
-        identification's new windows and copies of the buffers."""
+        J1 is × (1 − spread, 1, 1 + spread) (an ensemble, for a J1 known to a few per cent). ``gain_reader``:
+        (span, the reader's flywheel Jp [kg m²] or None) of the driver-gain reader, a second float identification
+        (the joint fit, quartic slopes over span samples each side) whose Jp over that flywheel Jp is the driver's
+        gain (``driver_gain``, and the model's with "joint_driver") in place of the two Jp's of the control's
+        identifications; None: those. Cheap: the fit, the identification's new windows and copies of the
+        buffers."""
         if not self.can_choose(stamp, horizon):
             return None
         self.next_choice = stamp + every
@@ -510,15 +516,21 @@ class Planner:
         if identify_float is not None and identify_float[0] > 0.0:
             window, memory, min_time, fit, *rates = identify_float
             self.float.configure(window, memory, *rates)
-            try:
-                self.float.update(self.observer, self.preview, self.filter, plant[0])
-            except Exception as exc:  # noqa: BLE001 - the identification is optional: its rows so far stand
-                self.float.start = None  # its next windows start afresh
-                self.float_failures += 1
-                self.last_float_failure = f"{type(exc).__name__}: {exc}"
+            self._update_float(self.float, plant[0])
             joint_inertia, flywheel = self.float.inertia_and_flywheel(min_time)
             # the coupling driver's gain, the ratio of the two Jp (a diagnostic whatever the fit)
             self.driver_gain = math.nan if flywheel is None else flywheel / plant[0]
+            if gain_reader is None:
+                self.gain_float = None
+            else:
+                span, reader_flywheel = gain_reader
+                if self.gain_float is None:
+                    self.gain_float = FloatIdentifier(self.model, window, memory, int(span), "quartic")
+                self.gain_float.configure(window, memory, int(span), "quartic")
+                self._update_float(self.gain_float, plant[0])
+                gyroscopic = self.gain_float.inertia_and_flywheel(min_time)[1]
+                self.driver_gain = (math.nan if gyroscopic is None or reader_flywheel is None
+                                    else gyroscopic / reader_flywheel)
             float_inertia = self.float.inertia(min_time) if fit == "inertia" else joint_inertia
             if fit == "joint_driver" and in_identified_range(self.driver_gain):
                 driver_gain = self.driver_gain
@@ -530,6 +542,16 @@ class Planner:
                        self.observer.ring_history(stamp - SYNC_WINDOW),
                        self.preview.samples(*self.needs(stamp, horizon)), tuple(candidates),
                        (1.0 - spread, 1.0, 1.0 + spread) if spread > 0.0 else (1.0,))
+
+    def _update_float(self, identifier: FloatIdentifier, flywheel_polar: float) -> None:
+        """``identifier``'s update from the log and the preview; one that raises is counted and its rows so far
+        stand."""
+        try:
+            identifier.update(self.observer, self.preview, self.filter, flywheel_polar)
+        except Exception as exc:  # noqa: BLE001 - the identification is optional
+            identifier.start = None  # its next windows start afresh
+            self.float_failures += 1
+            self.last_float_failure = f"{type(exc).__name__}: {exc}"
 
     def submit(self, request: Request) -> None:
         """Evaluate ``request`` (on the executor, or at once): its choice is pending until ``poll`` applies it."""
