@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from gyropto_ros.control import load_controller_config
-from gyropto_ros.control.identify import PlantIdentifier, slope_weights
+from gyropto_ros.control.identify import PlantIdentifier, check_rates, slope_weights
 from gyropto_ros.control.law import CouplingLaw
 
 JP, CG, N = 0.08, 9.6e-4, 22.54
@@ -185,31 +185,42 @@ def test_the_law_takes_a_new_rate_span_at_run_time_and_restarts_the_stream(strea
 
 
 @pytest.mark.parametrize("span", [1, 2, 3, 8, 12, 20])
-def test_the_quartic_slope_is_exact_on_quartics_and_the_central_difference_on_lines(span):
-    k = np.arange(-span, span + 1, dtype=float)
-    quartic = np.array(slope_weights(span, "quartic"))
-    central = np.array(slope_weights(span, "central"))
-    assert central[0] == -1.0 and central[-1] == 1.0 and not central[1:-1].any()
-    # rate = Σ c_k x_k / (t_span − t_−span), the samples at t_k = k: d/dt of each power at t = 0
-    for power in range(min(4, 2 * span) + 1):
-        assert float(quartic @ k**power) / (2 * span) == pytest.approx(1.0 if power == 1 else 0.0, abs=1e-9)
+def test_the_quartic_slope_is_exact_on_quartics_at_the_samples_own_stamps_and_the_central_difference_on_lines(span):
+    rng = np.random.default_rng(span)
+    uniform = 0.005 * np.arange(-span, span + 1)
+    late = uniform + rng.uniform(-0.001, 0.001, uniform.size)  # jitter, and a sample dropped from the row
+    late[span] = 0.0
+    dropped = np.delete(0.005 * np.arange(-span, span + 2), span + 1 if span > 1 else span + 2)
+    dropped -= dropped[span]
+    for offsets in (uniform, late, dropped):
+        quartic = slope_weights(offsets, "quartic")
+        for power in range(min(4, 2 * span) + 1):
+            assert float(quartic @ offsets**power) == pytest.approx(1.0 if power == 1 else 0.0, abs=1e-6)
+    central = slope_weights(uniform, "central")
+    assert central[0] == -central[-1] == pytest.approx(-1.0 / (2 * span * 0.005)) and not central[1:-1].any()
     if span == 1:
-        np.testing.assert_allclose(quartic, central, atol=1e-12)  # three samples: the difference itself
+        np.testing.assert_allclose(slope_weights(uniform, "quartic"), central, atol=1e-9)  # the difference itself
     # on a sinusoid of ω Δt = 0.02 the central difference over 12 reads 1 % slow, the quartic to 1e-5
     if span == 12:
-        x = np.sin(0.02 * k + 0.3)
-        exact = 0.02 * math.cos(0.3)
-        assert float(central @ x) / (2 * span) / exact - 1 == pytest.approx(-(span * 0.02) ** 2 / 6, rel=0.01)
-        assert abs(float(quartic @ x) / (2 * span) / exact - 1) < 1e-5
+        x = np.sin(4.0 * uniform + 0.3)
+        exact = 4.0 * math.cos(0.3)
+        assert float(central @ x) / exact - 1 == pytest.approx(-(span * 0.02) ** 2 / 6, rel=0.01)
+        assert abs(float(slope_weights(uniform, "quartic") @ x) / exact - 1) < 1e-5
+    # a stack of rows at once (the float's windows' ends)
+    stacked = slope_weights(np.vstack([uniform, late]), "quartic")
+    np.testing.assert_allclose(stacked, [slope_weights(uniform, "quartic"), slope_weights(late, "quartic")],
+                               atol=1e-9)
 
 
 @pytest.mark.parametrize(("span", "method"), [(0, "central"), (2, "cubic"), (-3, "quartic")])
 def test_a_bad_span_or_method_is_refused(span, method):
     with pytest.raises(ValueError, match="must be >= 1"):
-        slope_weights(span, method)
+        check_rates(span, method)
+    with pytest.raises(ValueError, match="must be >= 1"):
+        PlantIdentifier(2.0, 120.0, span, method)
 
 
-def test_a_quartic_slope_over_a_long_span_takes_the_noise_out_of_jp(stream):
+def test_a_quartic_slope_over_a_long_span_takes_the_noise_out_of_jp_and_takes_dropped_samples(stream):
     rough = noisy(stream, 0.01)
     short, _ = identified(rough).estimate()
     ident = PlantIdentifier(2.0, 120.0, span=12, method="quartic")
@@ -218,6 +229,13 @@ def test_a_quartic_slope_over_a_long_span_takes_the_noise_out_of_jp(stream):
     jp, cg = ident.estimate()
     assert short < JP * 0.6 and abs(jp / JP - 1) < 0.05, (short, jp)
     assert cg == pytest.approx(CG, rel=0.03)
+    # 5 % of the samples dropped: the slopes at the samples' own stamps (the flywheel turns ~0.35 rad a sample)
+    rng = random.Random(5)
+    holed = PlantIdentifier(2.0, 120.0, span=12, method="quartic")
+    for stamp, positions, cc in stream:
+        if rng.random() >= 0.05:
+            holed.observe(stamp, positions, cc)
+    assert holed.estimate()[0] == pytest.approx(JP, rel=0.02)
 
 
 def test_the_law_takes_a_new_rate_method_at_run_time_and_restarts_the_stream(stream):
@@ -230,7 +248,6 @@ def test_the_law_takes_a_new_rate_method_at_run_time_and_restarts_the_stream(str
     law.observe_plant(*stream[1000])
     ident = law.identifier
     assert (ident.span, ident.method) == (config.law_identify_rate_span, "quartic")
-    assert ident.weights == slope_weights(config.law_identify_rate_span, "quartic")
     assert len(ident.samples) == 1 and ident.start is None  # the samples in flight are gone
     for stamp, positions, cc in stream[1001:]:
         law.observe_plant(stamp, positions, cc)

@@ -29,7 +29,6 @@ Jp/c_g, the one the lock margin uses, unchanged.
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 
 import numpy as np
 
@@ -48,24 +47,33 @@ def in_identified_range(ratio: float) -> bool:
     return IDENTIFIED_RANGE[0] <= ratio <= IDENTIFIED_RANGE[1]
 
 
-@lru_cache(maxsize=64)
-def slope_weights(span: int, method: str) -> tuple[float, ...]:
-    """The weights c_k (k = −span … span) of a rate at the middle of 2 ``span`` + 1 samples x_k equally spaced
-    from t_−span to t_span: rate = Σ c_k x_k / (t_span − t_−span). ``central``: the central difference, −1 and +1
-    at the ends. ``quartic``: the slope at the middle of the least-squares polynomial of degree min(4, 2 span)
-    through the samples (Savitzky–Golay; at span 1 the central difference), exact on quartics: its error on a
-    motion of ω rad/s sampled every Δt s is of order (span ω Δt)⁴, where the central difference's is
-    (span ω Δt)²/6."""
-    span = int(span)
-    if span < 1 or method not in RATE_METHODS:
+def check_rates(span: int, method: str) -> None:
+    """Refuse a rate over ``span`` samples each side by ``method`` that ``slope_weights`` cannot take."""
+    if int(span) < 1 or method not in RATE_METHODS:
         raise ValueError(f"a rate over {span} samples each side by {method!r}: the span must be >= 1 and the "
                          f"method one of {', '.join(RATE_METHODS)}")
+
+
+def slope_weights(offsets, method: str) -> np.ndarray:
+    """The weights w (…, n) of a rate [1/s] at the middle of n = 2 span + 1 samples x_k at ``offsets`` (…, n)
+    [s] from it (the middle's 0): rate = Σ w_k x_k. ``central``: the central difference, ∓1 / (t_last − t_first)
+    at the ends. ``quartic``: the slope at 0 of the least-squares polynomial of degree min(4, 2 span) through the
+    samples at their own stamps (a Savitzky–Golay differentiator where they are equally spaced; at span 1 the
+    central difference), exact on quartics, so that a dropped or late sample does not bend it. On a motion of
+    ω rad/s sampled every Δt s its error is of order (span ω Δt)⁴, where the central difference's is
+    (span ω Δt)²/6."""
+    offsets = np.asarray(offsets, dtype=float)
+    n = offsets.shape[-1]
+    check_rates((n - 1) // 2, method)
     if method == "central":
-        return (-1.0,) + (0.0,) * (2 * span - 1) + (1.0,)
-    k = np.arange(-span, span + 1, dtype=float)
-    vandermonde = np.vander(k, min(4, 2 * span) + 1, increasing=True)
-    per_sample = np.linalg.pinv(vandermonde)[1]  # d/dk of the fit at k = 0
-    return tuple(float(c) for c in per_sample * (2 * span))  # per (t_span − t_−span) = 2 span sample periods
+        w = np.zeros_like(offsets)
+        length = offsets[..., -1] - offsets[..., 0]
+        w[..., 0], w[..., -1] = -1.0 / length, 1.0 / length
+        return w
+    scale = np.max(np.abs(offsets), axis=-1, keepdims=True)  # the fit in offsets / scale, well conditioned
+    vandermonde = (offsets / scale)[..., None] ** np.arange(min(4, n - 1) + 1)
+    return np.linalg.pinv(vandermonde)[..., 1, :] / scale  # d/dt of the fit at 0
+
 
 class PlantIdentifier:
     """Least-squares (Jp, c_g) from windows of ``window`` s, forgetting with time constant ``memory`` s."""
@@ -79,7 +87,7 @@ class PlantIdentifier:
     def set_rates(self, span: int, method: str = "central") -> None:
         """The rates over ``span`` samples each side by ``method`` (``slope_weights``); the samples in flight are
         forgotten, the normal equations kept."""
-        self.weights = slope_weights(span, method)
+        check_rates(span, method)
         self.span, self.method = int(span), method
         self.break_stream()
 
@@ -120,11 +128,10 @@ class PlantIdentifier:
         if self.method == "central":
             rate_pitch, rate_yaw = (last[1] - first[1]) / dt, (last[2] - first[2]) / dt
             flywheel_rate = (last[5] - first[5]) / dt
-        else:
-            w = self.weights
-            rate_pitch = sum(c * (s[1] - mid[1]) for c, s in zip(w, samples, strict=True)) / dt
-            rate_yaw = sum(c * (s[2] - mid[2]) for c, s in zip(w, samples, strict=True)) / dt
-            flywheel_rate = sum(c * (s[5] - mid[5]) for c, s in zip(w, samples, strict=True)) / dt
+        else:  # (once per window: numpy's overhead does not matter)
+            w = slope_weights([s[0] - mid[0] for s in samples], "quartic")
+            around = np.array([(s[1] - mid[1], s[2] - mid[2], s[5] - mid[5]) for s in samples])
+            rate_pitch, rate_yaw, flywheel_rate = (w @ around).tolist()
         absolute = flywheel_rate + rate_pitch * math.sin(mid[3]) + rate_yaw * math.cos(mid[3])  # ϑ̇ + u
         here = (mid[0], absolute, mid[5], self.slip_work)
         if self.start is None:

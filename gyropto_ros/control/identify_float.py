@@ -42,7 +42,7 @@ import math
 
 import numpy as np
 
-from gyropto_ros.control.identify import HALF_SPAN, MIN_INDEPENDENCE, in_identified_range, slope_weights
+from gyropto_ros.control.identify import HALF_SPAN, MIN_INDEPENDENCE, check_rates, in_identified_range, slope_weights
 
 
 class FloatIdentifier:
@@ -51,7 +51,8 @@ class FloatIdentifier:
 
     def __init__(self, model, window: float, memory: float, span: int = HALF_SPAN, method: str = "central"):
         self.window, self.memory = float(window), float(memory)
-        self.span, self.method, self.weights = int(span), method, slope_weights(span, method)
+        check_rates(span, method)
+        self.span, self.method = int(span), method
         hydro, device = model.hydro, model.device
         self.stiffness = (float(hydro.stiffness_pitch), float(hydro.stiffness_yaw))
         self.added = (float(hydro.added_mass_pitch), float(hydro.added_mass_yaw))
@@ -72,7 +73,7 @@ class FloatIdentifier:
         stand)."""
         self.window, self.memory = float(window), float(memory)
         if (int(span), method) != (self.span, self.method):
-            self.weights = slope_weights(span, method)  # (a bad one raises before anything changes)
+            check_rates(span, method)  # (a bad one raises before anything changes)
             self.span, self.method, self.start = int(span), method, None
 
     def estimate(self) -> float | None:
@@ -141,7 +142,7 @@ class FloatIdentifier:
         bounds = np.array([begin] + ends)  # the windows' ends: [bounds[i], bounds[i + 1]]
         t = stamps[bounds]
         excitation_integral = self._excitation_integrals(preview, excitation, t)
-        rates = _rates(stamps, angles, bounds, span, None if self.method == "central" else self.weights)
+        rates = _rates(stamps, angles, bounds, span, self.method)
         spans = np.diff(stamps)
         psi = angles[bounds, 2]
         u = rates[:, 0] * np.sin(psi) + rates[:, 1] * np.cos(psi)
@@ -207,11 +208,12 @@ def _cumulative(values, spans) -> np.ndarray:
     return np.concatenate(([0.0], np.cumsum(0.5 * (values[1:] + values[:-1]) * spans)))
 
 
-def _rates(stamps, angles, at, span: int, weights=None) -> np.ndarray:
-    """Rates [rad/s] of the five angles at the samples ``at`` over ``span`` samples each side: central
-    differences, or with ``weights`` (``identify.slope_weights``) Σ c_k angle_k over the same length."""
+def _rates(stamps, angles, at, span: int, method: str = "central") -> np.ndarray:
+    """Rates [rad/s] of the five angles at the samples ``at`` over ``span`` samples each side, by ``method``
+    (``identify.slope_weights``)."""
     before, after = at - span, at + span
-    if weights is None:
+    if method == "central":
         return (angles[after] - angles[before]) / (stamps[after] - stamps[before])[:, None]
-    around = angles[at[:, None] + np.arange(-span, span + 1)] - angles[at][:, None, :]  # (windows' ends, k, angle)
-    return np.einsum("k,ika->ia", np.asarray(weights), around) / (stamps[after] - stamps[before])[:, None]
+    around = at[:, None] + np.arange(-span, span + 1)  # (windows' ends, k)
+    w = slope_weights(stamps[around] - stamps[at][:, None], method)
+    return np.einsum("ik,ika->ia", w, angles[around] - angles[at][:, None, :])
