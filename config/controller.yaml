@@ -45,10 +45,10 @@
                                      #     model (needs the wave preview); 0 = off (the device file's float)
     law_identify_float_fit: inertia  # J1 alone | joint (J1 and the gyroscopic moment's Jp) | joint_driver
                                      #     | joint_driver_warned (joint_driver while the driver-gain warning holds)
-    law_driver_gain_tolerance: 0.0   # warn when the driver's gain estimate is off 1 by more; 0 = never. Off: with
-                                     #     encoder noise x 3 a sound driver reads up to 1.39 (docs/rig.md), so set it
-                                     #     on a rig once its own scatter is seen (0.15 in the batch twin's encoders)
-    law_driver_gain_span: 0          # the driver's gain read by a second identification pair, quartic slopes over
+    law_driver_gain_tolerance: 0.15  # PLACEHOLDER warn when the driver's gain estimate is off 1 by more; 0 = never.
+                                     #     The batch twin's: no sound driver beyond 0.075, every 20 % one beyond
+                                     #     0.15 (docs/rig.md §6); set it from the rig's own scatter
+    law_driver_gain_span: 12         # the driver's gain read by a second identification pair, quartic slopes over
                                      #     this many samples each side (the control's pair untouched); 0 = that pair
     law_plan_every: 4.0              # [s] predictive mode (needs wave/elevation ≥ horizon + 2.1 s ahead): a choice of
                                      #     c_c this often; 0 = off. 4 s with the horizon below: docs/control.md §2

@@ -257,7 +257,8 @@ def test_the_law_takes_a_new_rate_method_at_run_time_and_restarts_the_stream(str
 def test_the_law_s_driver_gain_reader_identifies_its_own_flywheel_with_quartic_slopes(stream):
     rough = noisy(stream, 0.01)
     config = load_controller_config().replace(law_identify_window=2.0)
-    off, on = CouplingLaw(config), CouplingLaw(config.replace(law_driver_gain_span=12))
+    assert config.law_driver_gain_span == 12  # the configuration's
+    off, on = CouplingLaw(config.replace(law_driver_gain_span=0)), CouplingLaw(config)
     for k, (stamp, positions, cc) in enumerate(rough):
         off.observe_plant(stamp, positions, cc)
         on.observe_plant(stamp, positions, cc)

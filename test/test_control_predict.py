@@ -352,7 +352,8 @@ def test_joint_driver_warned_fits_j1_alone_until_the_driver_gain_warning_holds(m
     monkeypatch.setattr(FloatIdentifier, "inertia_and_flywheel", identified)
     plant, _, t, states = run()
     core = Controller(plan_config().replace(law_identify_float_fit="joint_driver_warned",
-                                            law_driver_gain_tolerance=0.15), plan_model=plant.model)
+                                            law_driver_gain_tolerance=0.15, law_driver_gain_span=0),
+                      plan_model=plant.model)  # (the control's pair reads the gain, as patched)
     sent = 0
     for k in range(len(t)):
         reading["gain"] = 1.3 if 10.0 <= t[k] < 20.0 else 1.0
@@ -434,7 +435,7 @@ def test_with_the_preview_the_controller_commands_the_choices_within_its_limits(
 def test_a_driver_gain_estimate_off_1_by_more_than_the_tolerance_warns_while_tracking():
     plant, _, t, states = run()
     core, _ = controller_commands(plant.model, wave=True, duration=29.0)
-    assert core.config.law_driver_gain_tolerance == 0.0  # the configuration's: never
+    assert core.config.law_driver_gain_tolerance == 0.15  # the configuration's (a placeholder)
     tolerance = 0.15
     core.reconfigure(core.config.replace(law_driver_gain_tolerance=tolerance))
 
