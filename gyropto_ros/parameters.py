@@ -189,8 +189,8 @@ CONTROLLER = (
           integer=True, ge=1, le=20, dynamic=True),
     Param("law_identify_rate_method", "how the identifications' rates come from the 2·span + 1 samples about "
           "them: central (the difference of the ends) or quartic (the slope of a least-squares quartic through "
-          "them, a Savitzky-Golay differentiator: its error is of order (span ω Δt)⁴, so a long span takes the "
-          "noise out without reading the rates slow)",
+          "them at their own stamps, a Savitzky-Golay differentiator where they are equally spaced: its error is "
+          "of order (span ω Δt)⁴, so a long span takes the noise out without reading the rates slow)",
           choices=("central", "quartic"), dynamic=True),
     Param("law_identify_float_window", "window of the online identification of the float's inertia J1 from the "
           "encoders and the wave preview (the float's equations integrated over it, the model's hydrodynamics); "
