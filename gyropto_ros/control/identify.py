@@ -16,11 +16,12 @@ samples each side (``law_identify_rate_span``, ``HALF_SPAN`` by default), so the
 samples behind the stream. A rate's noise is the encoders' over the difference's length, and noise on a regressor
 biases a least-squares coefficient toward 0: with noisy encoders a longer span trades it for the difference's own
 error, a factor 1 − (span ω Δt)²/6 on a motion of ω rad/s sampled every Δt s. The ``quartic`` method
-(``law_identify_rate_method``) takes instead the slope of a least-squares quartic through the 2 span + 1 samples (a
-Savitzky–Golay differentiator, ``slope_weights``), whose error is of order (span ω Δt)⁴: a long span's noise
-reduction without its slow reading. Each window adds one row to least-squares normal equations that forget with
-time constant ``memory``. The float's term u (the gyroscopic torque on the flywheel) is what makes this work: a
-steady balance without it, c_c |slip| = c_g |ϑ̇|, gave c_g 40–150 % high.
+(``law_identify_rate_method``) takes instead the slope of a least-squares quartic through the 2 span + 1 samples at
+their own stamps (``slope_weights``; a Savitzky–Golay differentiator where they are equally spaced), whose error is
+of order (span ω Δt)⁴: a long span's noise reduction without its slow reading. Each window adds one row to
+least-squares normal equations that forget with time constant ``memory``. The float's term u (the gyroscopic torque
+on the flywheel) is what makes this work: a steady balance without it, c_c |slip| = c_g |ϑ̇|, gave c_g 40–150 %
+high.
 
 A miscalibrated coupling driver (applied c_c = g × command) scales both estimates by 1/g and leaves their ratio
 Jp/c_g, the one the lock margin uses, unchanged.

@@ -518,10 +518,11 @@ class Planner:
             self.float.configure(window, memory, *rates)
             self._update_float(self.float, plant[0])
             joint_inertia, flywheel = self.float.inertia_and_flywheel(min_time)
-            # the coupling driver's gain, the ratio of the two Jp (a diagnostic whatever the fit)
-            self.driver_gain = math.nan if flywheel is None else flywheel / plant[0]
+            # the coupling driver's gain, the ratio of the two Jp (a diagnostic whatever the fit): the control's
+            # pair's, or the reader's
             if gain_reader is None:
                 self.gain_float = None
+                self.driver_gain = math.nan if flywheel is None else flywheel / plant[0]
             else:
                 span, reader_flywheel = gain_reader
                 if self.gain_float is None:
