@@ -9,7 +9,8 @@ Each ``--variant`` is ``NAME`` or ``NAME:KEY=VALUE,KEY=VALUE`` (controller param
 --set``). Tuning seas only (``jobs.evaluate.tuning_seas``): the held-out seas never choose a gain. The score
 of a variant is the sum over the cases of (mean retention + mean net power / 4 W), the rule docs/control.md §2
 states. Prints one JSON line, then a table per variant and case, with the median lock margin ``Jp · RMS tilt /
-c_g`` [s] of its runs (the controller's own Jp and c_g: the reference the margin factor needs).
+c_g`` [s] of its runs (the controller's own Jp and c_g: the reference the margin factor needs), and each
+variant's paired difference from the first, over the score and per case (with the seas it changed: where it acts).
 
 ``--seeds`` runs the tuning grid with other seeds (a larger tuning set: no held-out seed is accepted), and
 ``--merge`` (repeatable) adds the runs of earlier ``tune_law`` JSONs of the same variants, cases and duration on
@@ -91,6 +92,19 @@ def paired_difference(rows: list[dict], base: str, other: str) -> tuple[float, f
         raise ValueError(f"variants {base!r} and {other!r} were not run on the same seas")
     d = np.array([b[s] - a[s] for s in sorted(a)])
     return float(np.mean(d)), float(np.std(d, ddof=1) / np.sqrt(d.size)) if d.size > 1 else math.nan, int(d.size)
+
+
+def paired_by_case(rows: list[dict], base: str, other: str, cases) -> dict:
+    """Per case, ``paired_difference`` of its runs and the number of seas whose run differs at all (retention or
+    net power): where a variant acts. Over cases run on the same seas the deltas add up to the score's."""
+    out = {}
+    for c in cases:
+        mine = [r for r in rows if r["case"] == c]
+        delta, se, n = paired_difference(mine, base, other)
+        runs = {(r["variant"], r["sea"]): (r["retention"], r["net_power"]) for r in mine}
+        changed = sum(runs[base, s] != runs[other, s] for v, s in runs if v == base)
+        out[c] = {"delta": delta, "standard_error": se, "seas": n, "changed": changed}
+    return out
 
 
 def run_jobs(job, items: list, workers: int, label: str) -> list:
@@ -197,7 +211,8 @@ def main(argv=None) -> int:
                         "score": score(mine), "median_margin_s": margin})
     for s in summary[1:]:  # against the first variant, paired by sea
         delta, se, n = paired_difference(rows, summary[0]["variant"], s["variant"])
-        s["difference"] = {"against": summary[0]["variant"], "delta": delta, "standard_error": se, "seas": n}
+        s["difference"] = {"against": summary[0]["variant"], "delta": delta, "standard_error": se, "seas": n,
+                           "cases": paired_by_case(rows, summary[0]["variant"], s["variant"], args.cases)}
     result = {"script": "tune_law", "duration": args.duration, "seas": "tuning", "seeds": args.seeds,
               "merged": [str(m) for m in args.merge], "cases": args.cases,
               "seconds": time.monotonic() - t0, "variants": summary, "runs": rows}
@@ -214,6 +229,8 @@ def main(argv=None) -> int:
         d = s["difference"]
         print(f"{s['variant']} − {d['against']}: {d['delta']:+.3f} ± {d['standard_error']:.3f} (standard error, "
               f"paired over {d['seas']} seas)")
+        for c, e in d["cases"].items():
+            print(f"  {c}: {e['delta']:+.4f} ± {e['standard_error']:.4f} ({e['changed']} of {e['seas']} seas changed)")
     best = max(summary, key=lambda s: s["score"])
     print(f"\nhighest score: {best['variant']} ({best['score']:.3f})")
     return 0

@@ -102,3 +102,21 @@ def test_held_out_seeds_are_refused_as_tuning_seeds(capsys):
     with pytest.raises(SystemExit):
         tune_law.main(["--variant", "base", "--cases", "nominal", "--seeds", "3", "301"])
     assert "not disjoint from the held-out seas" in capsys.readouterr().err
+
+
+def test_the_per_case_differences_add_up_to_the_score_and_count_the_seas_a_variant_changed():
+    seas, cases = ("a", "b", "c"), ("nominal", "driver +20 %")
+    base = {(c, s): (0.9, 5.0) for c in cases for s in seas}
+    other = dict(base)
+    other["driver +20 %", "a"] = (0.95, 5.4)  # two seas of one case changed, one of them by nothing in the score
+    other["driver +20 %", "b"] = (0.9 + 0.1, 5.0 - 0.4)
+    runs = rows("base", base) + rows("other", other)
+    per = tune_law.paired_by_case(runs, "base", "other", cases)
+    assert per["nominal"] == {"delta": 0.0, "standard_error": 0.0, "seas": 3, "changed": 0}
+    driver = per["driver +20 %"]
+    assert driver["changed"] == 2 and driver["seas"] == 3
+    assert driver["delta"] == pytest.approx((0.05 + 0.4 / tune_law.POWER_SCALE) / 3)
+    total, _, _ = tune_law.paired_difference(runs, "base", "other")
+    assert sum(e["delta"] for e in per.values()) == pytest.approx(total, abs=1e-12)
+    with pytest.raises(ValueError, match="not run on the same seas"):
+        tune_law.paired_by_case(runs[:-1], "base", "other", cases)
