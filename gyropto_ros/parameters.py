@@ -199,8 +199,10 @@ CONTROLLER = (
     Param("law_identify_float_fit", "what the float's identification fits: inertia (J1 alone, with the law's "
           "Jp in the gyroscopic moment), joint (J1 and that Jp together; the model takes J1), joint_driver (also "
           "the ratio of that Jp to the law's, the coupling driver's gain, in the model), joint_driver_warned "
-          "(inertia, and joint_driver while the driver-gain warning of law_driver_gain_tolerance holds)",
-          choices=("inertia", "joint", "joint_driver", "joint_driver_warned"), dynamic=True),
+          "(inertia, and joint_driver while the driver-gain warning of law_driver_gain_tolerance holds), reader "
+          "(the J1 of the driver-gain reader's joint fit, quartic slopes, the driver's gain not in the model; "
+          "needs law_driver_gain_span > 0)",
+          choices=("inertia", "joint", "joint_driver", "joint_driver_warned", "reader"), dynamic=True),
     Param("law_driver_gain_tolerance", "the diagnostics warn (WARN while tracking, the estimate named) when the "
           "float's identification reads the coupling driver's gain (the ratio of the float's Jp to the "
           "flywheel's, law_plan_driver_gain_estimate) further from 1 than this, until it is back within 0.8 x "

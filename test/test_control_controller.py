@@ -162,6 +162,13 @@ def test_bad_values_are_config_errors_naming_file_key_value_and_range(key, value
         CONFIG.replace(**{key: value})
 
 
+def test_the_reader_s_float_fit_without_the_reader_is_a_config_error():
+    assert CONFIG.replace(law_identify_float_fit="reader").law_identify_float_fit == "reader"
+    with pytest.raises(ConfigError, match=r"law_identify_float_fit = reader in config/controller.yaml: needs the "
+                                          r"driver-gain reader \(law_driver_gain_span > 0, not 0\)"):
+        CONFIG.replace(law_identify_float_fit="reader", law_driver_gain_span=0)
+
+
 def test_unknown_key_is_a_config_error():
     with pytest.raises(ConfigError, match="unknown parameter.*coupling_cc_maxx"):
         ControllerConfig.from_mapping({**node_parameters(), "coupling_cc_maxx": 1.0})

@@ -128,6 +128,20 @@ def test_the_driver_gain_reader_s_quartic_pair_reads_a_sound_driver_near_1_where
     assert math.isnan(unread.driver_gain) and unread.gain_float.weight > 20.0
 
 
+def test_the_reader_s_fit_gives_the_model_the_reader_s_joint_j1_and_no_driver_gain():
+    """With 1.3 mrad on the angles J1 alone over the control's span-2 differences reads the lighter float over
+    3 % light; the reader's joint fit (quartic slopes over 12 samples) within 2 %, and a "reader" choice's model
+    takes that J1 with a driver's gain of 1. Without the reader the fit is refused."""
+    read, request, simulated = fed_planner(identify=(1.0, 120.0, 20.0, "reader"), noise=1.3e-3, gain_reader=(12, 0.1))
+    assert read.float.estimate() < 0.97 * simulated, read.float.estimate()
+    j1 = read.gain_float.inertia_and_flywheel(20.0)[0]
+    assert abs(j1 / simulated - 1) < 0.02, j1
+    assert request.plant[2] == j1 and request.plant[3] == 1.0
+    assert abs(read.driver_gain - 1.0) < 0.05  # still the diagnostic
+    with pytest.raises(ValueError, match='"reader" needs the driver-gain reader'):
+        fed_planner(identify=(1.0, 120.0, 20.0, "reader"), until=30.0)
+
+
 def test_a_new_rate_span_starts_the_next_window_afresh_and_keeps_the_rows():
     planner, _, _ = fed_planner(until=30.0)
     ident = planner.float

@@ -501,7 +501,8 @@ class Planner:
         min time [s], fit[, the rates' span in samples each side[, their method]]) of the float's identification
         (``FloatIdentifier``: the samples since the last request go in; fit "inertia": the model takes J1 alone,
         "joint": the J1 of J1 and Jp fitted together,
-        "joint_driver": that J1 and the two Jp's ratio as the coupling driver's gain), or None (or a window of 0):
+        "joint_driver": that J1 and the two Jp's ratio as the coupling driver's gain, "reader": the J1 of the
+        driver-gain reader's joint fit, which needs ``gain_reader``), or None (or a window of 0):
         the model's own J1 and a gain of 1. ``spread`` > 0: each candidate is scored by the mean over models whose
         J1 is × (1 − spread, 1, 1 + spread) (an ensemble, for a J1 known to a few per cent). ``gain_reader``:
         (span, the reader's flywheel Jp [kg m²] or None) of the driver-gain reader, a second float identification
@@ -520,7 +521,10 @@ class Planner:
             joint_inertia, flywheel = self.float.inertia_and_flywheel(min_time)
             # the coupling driver's gain, the ratio of the two Jp (a diagnostic whatever the fit): the control's
             # pair's, or the reader's
+            reader_inertia = None
             if gain_reader is None:
+                if fit == "reader":
+                    raise ValueError('the float\'s fit "reader" needs the driver-gain reader (gain_reader)')
                 self.gain_float = None
                 self.driver_gain = math.nan if flywheel is None else flywheel / plant[0]
             else:
@@ -529,10 +533,13 @@ class Planner:
                     self.gain_float = FloatIdentifier(self.model, window, memory, int(span), "quartic")
                 self.gain_float.configure(window, memory, int(span), "quartic")
                 self._update_float(self.gain_float, plant[0])
-                gyroscopic = self.gain_float.inertia_and_flywheel(min_time)[1]
+                reader_inertia, gyroscopic = self.gain_float.inertia_and_flywheel(min_time)
                 self.driver_gain = (math.nan if gyroscopic is None or reader_flywheel is None
                                     else gyroscopic / reader_flywheel)
-            float_inertia = self.float.inertia(min_time) if fit == "inertia" else joint_inertia
+            if fit == "inertia":
+                float_inertia = self.float.inertia(min_time)
+            else:
+                float_inertia = reader_inertia if fit == "reader" else joint_inertia
             if fit == "joint_driver" and in_identified_range(self.driver_gain):
                 driver_gain = self.driver_gain
         return Request(float(stamp), self.observer.state(), float(command), float(held), float(delay),
