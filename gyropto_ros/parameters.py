@@ -208,7 +208,8 @@ CONTROLLER = (
           "flywheel's, law_plan_driver_gain_estimate) further from 1 than this, until it is back within 0.8 x "
           "this: a driver that applies another c_c than it is commanded; 0: never", ge=0, le=1, dynamic=True),
     Param("law_driver_gain_span", "the coupling driver's gain (law_plan_driver_gain_estimate, its warning, and the "
-          "model's with joint_driver) read by a second pair of identifications, the flywheel's and the float's "
+          "model's with joint_driver; with the float's fit reader, the model's J1 too) read by a second pair of "
+          "identifications, the flywheel's and the float's "
           "joint fit, with quartic slopes over this many samples each side, which encoder noise does not push "
           "up; the control's identifications are untouched; 0: the control's pair reads it. Needs "
           "law_identify_window and law_identify_float_window > 0", integer=True, ge=0, le=20, dynamic=True),
