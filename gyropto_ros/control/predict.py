@@ -520,7 +520,7 @@ class Planner:
             self._update_float(self.float, plant[0])
             joint_inertia, flywheel = self.float.inertia_and_flywheel(min_time)
             # the coupling driver's gain, the ratio of the two Jp (a diagnostic whatever the fit): the control's
-            # pair's, or the reader's
+            # pair's, or the reader's (whose joint J1 the fit "reader" takes)
             reader_inertia = None
             if gain_reader is None:
                 if fit == "reader":
@@ -538,8 +538,10 @@ class Planner:
                                     else gyroscopic / reader_flywheel)
             if fit == "inertia":
                 float_inertia = self.float.inertia(min_time)
+            elif fit == "reader":
+                float_inertia = reader_inertia
             else:
-                float_inertia = reader_inertia if fit == "reader" else joint_inertia
+                float_inertia = joint_inertia
             if fit == "joint_driver" and in_identified_range(self.driver_gain):
                 driver_gain = self.driver_gain
         return Request(float(stamp), self.observer.state(), float(command), float(held), float(delay),
