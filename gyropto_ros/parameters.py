@@ -200,17 +200,19 @@ CONTROLLER = (
           "Jp in the gyroscopic moment), joint (J1 and that Jp together; the model takes J1), joint_driver (also "
           "the ratio of that Jp to the law's, the coupling driver's gain, in the model), joint_driver_warned "
           "(inertia, and joint_driver while the driver-gain warning of law_driver_gain_tolerance holds), reader "
-          "(the J1 of the driver-gain reader's joint fit, quartic slopes, the driver's gain not in the model; "
-          "needs law_driver_gain_span > 0)",
-          choices=("inertia", "joint", "joint_driver", "joint_driver_warned", "reader"), dynamic=True),
+          "(the J1 of the driver-gain reader's joint fit, quartic slopes, the driver's gain not in the model), "
+          "reader_driver (that J1 and the reader's driver gain, one fit's, in the model), reader_driver_warned "
+          "(inertia, and reader_driver while the warning holds); the reader's fits need law_driver_gain_span > 0",
+          choices=("inertia", "joint", "joint_driver", "joint_driver_warned", "reader", "reader_driver",
+                   "reader_driver_warned"), dynamic=True),
     Param("law_driver_gain_tolerance", "the diagnostics warn (WARN while tracking, the estimate named) when the "
           "float's identification reads the coupling driver's gain (the ratio of the float's Jp to the "
           "flywheel's, law_plan_driver_gain_estimate) further from 1 than this, until it is back within 0.8 x "
           "this: a driver that applies another c_c than it is commanded; 0: never", ge=0, le=1, dynamic=True),
     Param("law_driver_gain_span", "the coupling driver's gain (law_plan_driver_gain_estimate, its warning, and the "
-          "model's with joint_driver; with the float's fit reader, the model's J1 too) read by a second pair of "
-          "identifications, the flywheel's and the float's "
-          "joint fit, with quartic slopes over this many samples each side, which encoder noise does not push "
+          "model's with joint_driver or reader_driver; with the float's fits reader and reader_driver, the "
+          "model's J1 too) read by a second pair of identifications, the flywheel's and the float's joint fit, "
+          "with quartic slopes over this many samples each side, which encoder noise does not push "
           "up; the control's identifications are untouched; 0: the control's pair reads it. Needs "
           "law_identify_window and law_identify_float_window > 0", integer=True, ge=0, le=20, dynamic=True),
     Param("law_plan_every", "predictive mode: a new choice of c_c this often, from the device model run "

@@ -162,11 +162,13 @@ def test_bad_values_are_config_errors_naming_file_key_value_and_range(key, value
         CONFIG.replace(**{key: value})
 
 
-def test_the_reader_s_float_fit_without_the_reader_is_a_config_error():
-    assert CONFIG.replace(law_identify_float_fit="reader").law_identify_float_fit == "reader"
-    with pytest.raises(ConfigError, match=r"law_identify_float_fit = reader in config/controller.yaml: needs the "
+@pytest.mark.parametrize("fit", ["reader", "reader_driver", "reader_driver_warned"])
+def test_the_reader_s_float_fits_without_the_reader_are_a_config_error(fit):
+    assert CONFIG.replace(law_identify_float_fit=fit).law_identify_float_fit == fit
+    with pytest.raises(ConfigError, match=rf"law_identify_float_fit = {fit} in config/controller.yaml: needs the "
                                           r"driver-gain reader \(law_driver_gain_span > 0, not 0\)"):
-        CONFIG.replace(law_identify_float_fit="reader", law_driver_gain_span=0)
+        CONFIG.replace(law_identify_float_fit=fit, law_driver_gain_span=0)
+    CONFIG.replace(law_identify_float_fit="joint_driver_warned", law_driver_gain_span=0)  # the control's pair reads
 
 
 def test_unknown_key_is_a_config_error():

@@ -142,6 +142,23 @@ def test_the_reader_s_fit_gives_the_model_the_reader_s_joint_j1_and_no_driver_ga
         fed_planner(identify=(1.0, 120.0, 20.0, "reader"), until=30.0)
 
 
+def test_the_reader_driver_fit_gives_the_model_the_reader_s_joint_j1_and_its_driver_gain():
+    """"reader_driver": the model takes the reader's joint J1 and the driver's gain of the same fit (here its
+    float's Jp over a reader's flywheel Jp 1.25 × too light, a strong driver's reading); refused without the
+    reader."""
+    read, request, simulated = fed_planner(identify=(1.0, 120.0, 20.0, "reader_driver"), noise=1.3e-3,
+                                           gain_reader=(12, 0.1 / 1.25))
+    j1, gyroscopic = read.gain_float.inertia_and_flywheel(20.0)
+    assert abs(j1 / simulated - 1) < 0.02, j1
+    assert abs(read.driver_gain - 1.25) < 0.07 and read.driver_gain == gyroscopic / (0.1 / 1.25)
+    assert request.plant[2] == j1 and request.plant[3] == read.driver_gain
+    reader, reader_request, _ = fed_planner(identify=(1.0, 120.0, 20.0, "reader"), noise=1.3e-3,
+                                            gain_reader=(12, 0.1 / 1.25))
+    assert reader_request.plant[2] == request.plant[2] and reader_request.plant[3] == 1.0  # J1 alike, no gain
+    with pytest.raises(ValueError, match='"reader_driver" needs the driver-gain reader'):
+        fed_planner(identify=(1.0, 120.0, 20.0, "reader_driver"), until=30.0)
+
+
 def test_a_new_rate_span_starts_the_next_window_afresh_and_keeps_the_rows():
     planner, _, _ = fed_planner(until=30.0)
     ident = planner.float

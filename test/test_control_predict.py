@@ -331,9 +331,13 @@ def test_the_controller_gives_the_planner_its_float_fit_rates_and_ensemble_from_
     assert (core.planner.float.span, core.planner.float.method) == (5, "quartic")
 
 
-def test_joint_driver_warned_fits_j1_alone_until_the_driver_gain_warning_holds(monkeypatch):
-    """``joint_driver_warned``: each choice's model takes the driver's gain only while the warning holds, which the
-    estimate of the choice before set."""
+@pytest.mark.parametrize("warned_fit, span, min_time", [("joint_driver_warned", 0, 20.0),
+                                                         ("reader_driver_warned", 12, 5.0)])
+def test_a_driver_warned_fit_fits_j1_alone_until_the_driver_gain_warning_holds(monkeypatch, warned_fit, span,
+                                                                                min_time):
+    """``joint_driver_warned`` (the control's pair reads the gain) and ``reader_driver_warned`` (the reader does):
+    each choice's model takes the driver's gain only while the warning holds, which the estimate of the choice
+    before set, and otherwise J1 alone."""
     from gyropto_ros.control.identify_float import FloatIdentifier
 
     seen, reading = [], {"gain": 1.0}
@@ -351,18 +355,20 @@ def test_joint_driver_warned_fits_j1_alone_until_the_driver_gain_warning_holds(m
     monkeypatch.setattr(Planner, "request", recorded)
     monkeypatch.setattr(FloatIdentifier, "inertia_and_flywheel", identified)
     plant, _, t, states = run()
-    core = Controller(plan_config().replace(law_identify_float_fit="joint_driver_warned",
-                                            law_driver_gain_tolerance=0.15, law_driver_gain_span=0),
-                      plan_model=plant.model)  # (the control's pair reads the gain, as patched)
+    core = Controller(plan_config().replace(law_identify_float_fit=warned_fit, law_driver_gain_tolerance=0.15,
+                                            law_driver_gain_span=span, law_identify_min_time=min_time),
+                      plan_model=plant.model)  # (the float's fits read the gain as patched; the reader's
+    #                                             flywheel Jp, identified, is there from min_time on)
+    warned = warned_fit.removesuffix("_warned")
     sent = 0
     for k in range(len(t)):
         reading["gain"] = 1.3 if 10.0 <= t[k] < 20.0 else 1.0
         sent = feed_preview(core, sent, t[k] + 12.0)
         core.on_measurement(t[k], measured(plant.model, states[k]), 0.01)
     fits = [fit for fit, _, _ in seen]
-    assert "joint_driver" in fits and fits.index("joint_driver") > 1 and fits[-1] == "inertia"
+    assert warned in fits and fits.index(warned) > 1 and fits[-1] == "inertia"
     for (fit, gain, in_model), (_, before, _) in zip(seen[1:], seen, strict=False):
-        assert fit == ("joint_driver" if before == 1.3 else "inertia")
+        assert fit == (warned if before == 1.3 else "inertia")
         if fit == "inertia":
             assert in_model == 1.0
         else:  # the ratio to the law's Jp, the device file's to a few per cent here

@@ -55,6 +55,7 @@ class ControllerConfig:
     law_identify_rate_method: str  # "central" | "quartic": the rates' difference or Savitzky-Golay slope
     law_identify_float_window: float  # [s] window of the float inertia's identification (predictive mode); 0: off
     law_identify_float_fit: str  # "inertia" | "joint" | "joint_driver" | "joint_driver_warned" | "reader"
+    #                              | "reader_driver" | "reader_driver_warned"
     law_driver_gain_tolerance: float  # the diagnostics warn when the driver's gain estimate is off 1 by more; 0: never
     law_driver_gain_span: int  # the driver-gain reader's quartic slopes, samples each side; 0: the control's pair
     law_plan_every: float  # [s] predictive mode: a choice this often; 0: off
@@ -122,9 +123,9 @@ class ControllerConfig:
             raise ConfigError(f"time_jump_forward = {self.time_jump_forward} in {src}: must be > "
                               f"watchdog_timeout ({self.watchdog_timeout})")
         check_range("law_deadband", self.law_deadband, src, lt=self.coupling_cc_max - self.coupling_cc_min)
-        if self.law_identify_float_fit == "reader" and self.law_driver_gain_span == 0:
-            raise ConfigError(f"law_identify_float_fit = reader in {src}: needs the driver-gain reader "
-                              f"(law_driver_gain_span > 0, not 0)")
+        if self.law_identify_float_fit.startswith("reader") and self.law_driver_gain_span == 0:
+            raise ConfigError(f"law_identify_float_fit = {self.law_identify_float_fit} in {src}: needs the "
+                              f"driver-gain reader (law_driver_gain_span > 0, not 0)")
 
     @classmethod
     def keys(cls) -> tuple[str, ...]:

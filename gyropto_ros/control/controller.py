@@ -246,11 +246,13 @@ class Controller:
         return self._clamp(choice.coupling_cc)
 
     def _float_fit(self) -> str:
-        """The float's fit for the next choice: the configuration's, where ``joint_driver_warned`` is J1 alone, and
-        the joint fit with the driver's gain in the model while the driver-gain warning holds."""
+        """The float's fit for the next choice: the configuration's, where ``joint_driver_warned`` and
+        ``reader_driver_warned`` are J1 alone, and while the driver-gain warning holds ``joint_driver`` (the
+        control's joint J1) and ``reader_driver`` (the reader's joint J1), each with the driver's gain in the
+        model."""
         fit = self.config.law_identify_float_fit
-        if fit == "joint_driver_warned":
-            return "joint_driver" if self.driver_gain_warned else "inertia"
+        if fit.endswith("_driver_warned"):
+            return fit.removesuffix("_warned") if self.driver_gain_warned else "inertia"
         return fit
 
     def _clamp(self, cc: float) -> float:

@@ -51,6 +51,7 @@ LOG = 8192  # samples logged: the sync window's ring speeds at up to 800 Hz
 SPAN_MARGIN = 0.1  # [s] of elevation beyond what the horizon needs, either side (whole output periods round up)
 PREVIEW_MEMORY = 200.0  # [s] elevation kept (the periodogram's record)
 PEAK_SMOOTHING = 0.15  # [rad/s] width of the periodogram's moving average
+READER_FITS = ("reader", "reader_driver")  # the float's fits that take the driver-gain reader's J1
 PEAK_RANGE = (1.0, 15.0)  # [rad/s] where the peak is looked for
 WAIT_LIMIT = 2.0  # [s] of wall time a measurement waits at most for a late choice (``Planner.poll`` with wait)
 
@@ -502,13 +503,14 @@ class Planner:
         (``FloatIdentifier``: the samples since the last request go in; fit "inertia": the model takes J1 alone,
         "joint": the J1 of J1 and Jp fitted together,
         "joint_driver": that J1 and the two Jp's ratio as the coupling driver's gain, "reader": the J1 of the
-        driver-gain reader's joint fit, which needs ``gain_reader``), or None (or a window of 0):
+        driver-gain reader's joint fit, which needs ``gain_reader``, "reader_driver": that J1 and the reader's
+        driver gain, both of one fit), or None (or a window of 0):
         the model's own J1 and a gain of 1. ``spread`` > 0: each candidate is scored by the mean over models whose
         J1 is × (1 − spread, 1, 1 + spread) (an ensemble, for a J1 known to a few per cent). ``gain_reader``:
         (span, the reader's flywheel Jp [kg m²] or None) of the driver-gain reader, a second float identification
         (the joint fit, quartic slopes over span samples each side) whose Jp over that flywheel Jp is the driver's
-        gain (``driver_gain``, and the model's with "joint_driver") in place of the two Jp's of the control's
-        identifications; None: those. Cheap: the fit, the identification's new windows and copies of the
+        gain (``driver_gain``, and the model's with "joint_driver" or "reader_driver") in place of the two Jp's of
+        the control's identifications; None: those. Cheap: the fit, the identification's new windows and copies of the
         buffers."""
         if not self.can_choose(stamp, horizon):
             return None
@@ -523,8 +525,8 @@ class Planner:
             # pair's, or the reader's (whose joint J1 the fit "reader" takes)
             reader_inertia = None
             if gain_reader is None:
-                if fit == "reader":
-                    raise ValueError('the float\'s fit "reader" needs the driver-gain reader (gain_reader)')
+                if fit in READER_FITS:
+                    raise ValueError(f'the float\'s fit "{fit}" needs the driver-gain reader (gain_reader)')
                 self.gain_float = None
                 self.driver_gain = math.nan if flywheel is None else flywheel / plant[0]
             else:
@@ -538,11 +540,11 @@ class Planner:
                                     else gyroscopic / reader_flywheel)
             if fit == "inertia":
                 float_inertia = self.float.inertia(min_time)
-            elif fit == "reader":
+            elif fit in READER_FITS:
                 float_inertia = reader_inertia
             else:
                 float_inertia = joint_inertia
-            if fit == "joint_driver" and in_identified_range(self.driver_gain):
+            if fit in ("joint_driver", "reader_driver") and in_identified_range(self.driver_gain):
                 driver_gain = self.driver_gain
         return Request(float(stamp), self.observer.state(), float(command), float(held), float(delay),
                        (float(plant[0]), float(plant[1]), float(float_inertia), float(driver_gain)),
