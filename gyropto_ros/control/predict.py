@@ -522,7 +522,7 @@ class Planner:
             self._update_float(self.float, plant[0])
             joint_inertia, flywheel = self.float.inertia_and_flywheel(min_time)
             # the coupling driver's gain, the ratio of the two Jp (a diagnostic whatever the fit): the control's
-            # pair's, or the reader's (whose joint J1 the fit "reader" takes)
+            # pair's, or the reader's (whose joint J1 the fits "reader" and "reader_driver" take)
             reader_inertia = None
             if gain_reader is None:
                 if fit in READER_FITS:
