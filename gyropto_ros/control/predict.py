@@ -52,6 +52,7 @@ SPAN_MARGIN = 0.1  # [s] of elevation beyond what the horizon needs, either side
 PREVIEW_MEMORY = 200.0  # [s] elevation kept (the periodogram's record)
 PEAK_SMOOTHING = 0.15  # [rad/s] width of the periodogram's moving average
 READER_FITS = ("reader", "reader_driver")  # the float's fits that take the driver-gain reader's J1
+DRIVER_FITS = ("joint_driver", "reader_driver")  # the float's fits that put the driver's gain in the model
 PEAK_RANGE = (1.0, 15.0)  # [rad/s] where the peak is looked for
 WAIT_LIMIT = 2.0  # [s] of wall time a measurement waits at most for a late choice (``Planner.poll`` with wait)
 
@@ -544,7 +545,7 @@ class Planner:
                 float_inertia = reader_inertia
             else:
                 float_inertia = joint_inertia
-            if fit in ("joint_driver", "reader_driver") and in_identified_range(self.driver_gain):
+            if fit in DRIVER_FITS and in_identified_range(self.driver_gain):
                 driver_gain = self.driver_gain
         return Request(float(stamp), self.observer.state(), float(command), float(held), float(delay),
                        (float(plant[0]), float(plant[1]), float(float_inertia), float(driver_gain)),
