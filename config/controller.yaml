@@ -48,6 +48,7 @@
                                      #     | reader (the J1 of the driver-gain reader's joint fit)
                                      #     | reader_driver (that J1 and the reader's driver gain in the model)
                                      #     | reader_driver_warned (reader_driver while the warning holds)
+                                     #     | reader_driver_strong (reader_driver while it holds, gain > 1)
     law_driver_gain_tolerance: 0.15  # PLACEHOLDER warn when the driver's gain estimate is off 1 by more; 0 = never.
                                      #     The batch twin's: no sound driver beyond 0.075, every 20 % one beyond
                                      #     0.15 (docs/rig.md §6); set it from the rig's own scatter

@@ -202,9 +202,10 @@ CONTROLLER = (
           "(inertia, and joint_driver while the driver-gain warning of law_driver_gain_tolerance holds), reader "
           "(the J1 of the driver-gain reader's joint fit, quartic slopes, the driver's gain not in the model), "
           "reader_driver (that J1 and the reader's driver gain, one fit's, in the model), reader_driver_warned "
-          "(inertia, and reader_driver while the warning holds); the reader's fits need law_driver_gain_span > 0",
+          "(inertia, and reader_driver while the warning holds), reader_driver_strong (inertia, and reader_driver "
+          "while the warning holds with the gain read above 1); the reader's fits need law_driver_gain_span > 0",
           choices=("inertia", "joint", "joint_driver", "joint_driver_warned", "reader", "reader_driver",
-                   "reader_driver_warned"), dynamic=True),
+                   "reader_driver_warned", "reader_driver_strong"), dynamic=True),
     Param("law_driver_gain_tolerance", "the diagnostics warn (WARN while tracking, the estimate named) when the "
           "float's identification reads the coupling driver's gain (the ratio of the float's Jp to the "
           "flywheel's, law_plan_driver_gain_estimate) further from 1 than this, until it is back within 0.8 x "

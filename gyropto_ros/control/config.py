@@ -55,7 +55,7 @@ class ControllerConfig:
     law_identify_rate_method: str  # "central" | "quartic": the rates' difference or Savitzky-Golay slope
     law_identify_float_window: float  # [s] window of the float inertia's identification (predictive mode); 0: off
     law_identify_float_fit: str  # "inertia" | "joint" | "joint_driver" | "joint_driver_warned" | "reader"
-    #                              | "reader_driver" | "reader_driver_warned"
+    #                              | "reader_driver" | "reader_driver_warned" | "reader_driver_strong"
     law_driver_gain_tolerance: float  # the diagnostics warn when the driver's gain estimate is off 1 by more; 0: never
     law_driver_gain_span: int  # the driver-gain reader's quartic slopes, samples each side; 0: the control's pair
     law_plan_every: float  # [s] predictive mode: a choice this often; 0: off

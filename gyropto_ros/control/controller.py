@@ -249,10 +249,14 @@ class Controller:
         """The float's fit for the next choice: the configuration's, where ``joint_driver_warned`` and
         ``reader_driver_warned`` are J1 alone, and while the driver-gain warning holds ``joint_driver`` (the
         control's joint J1) and ``reader_driver`` (the reader's joint J1), each with the driver's gain in the
-        model."""
+        model; ``reader_driver_strong`` is J1 alone, and ``reader_driver`` while the warning holds with the gain
+        read above 1 (a driver that brakes the ring harder than commanded)."""
         fit = self.config.law_identify_float_fit
         if fit.endswith("_driver_warned"):
             return fit.removesuffix("_warned") if self.driver_gain_warned else "inertia"
+        if fit.endswith("_driver_strong"):
+            strong = self.driver_gain_warned and self.planner.driver_gain > 1.0
+            return fit.removesuffix("_strong") if strong else "inertia"
         return fit
 
     def _clamp(self, cc: float) -> float:
