@@ -213,3 +213,39 @@ def test_the_float_update_is_the_joseph_form_update_of_the_measured_angles(measu
     np.testing.assert_allclose(new_x, x + gain @ y[rows], rtol=1e-12, atol=1e-15)
     np.testing.assert_allclose(new_p, joseph, rtol=1e-9, atol=1e-12 * np.abs(p).max())
     assert np.array_equal(new_p, new_p.T)  # exactly symmetric
+
+
+def test_the_compiled_update_agrees_with_the_float_path_to_every_bit():
+    """``SlipEstimator(compiled=True)`` (``update_arrays`` under numba) against the float path on one stream
+    that visits every branch: both encoders, each one left out, none (prediction only), a gap past the angle's
+    ambiguity with an encoder out (predicted on) and with both (re-initialised), a non-finite angle (diverged)
+    and angles that wrap. State, covariance, NIS, innovations, adaptation and the returned reasons all equal."""
+    pytest.importorskip("numba")
+    rng = np.random.default_rng(7)
+    ts, xs, ccs = synthetic_truth(rng, 1500)
+    z = measure(xs[:, [0, 3]], rng)
+    z[200:260] = wrap(z[200:260])
+    uses = [(True, True)] * len(ts)
+    for k in range(300, 340):
+        uses[k] = (k % 3 != 0, k % 3 != 1)  # spin out, flywheel out, both in
+    uses[350] = (False, False)
+    ts = ts.copy()
+    ts[600:] += 4.0  # a 4 s gap: the predicted angles ambiguous, one encoder out at its first sample
+    uses[600] = (True, False)
+    ts[900:] += 4.0  # again, both encoders in: re-initialised
+    z[1200, 1] = math.nan  # a non-finite angle: the filter diverges and starts afresh
+    floats, compiled = SlipEstimator(CONFIG), SlipEstimator(CONFIG, compiled=True)
+    assert compiled._kernel is not None and floats._kernel is None
+    reasons = []
+    for k in range(len(ts)):
+        got = [e.step(ts[k], z[k, 0], z[k, 1], ccs[k], uses[k]) for e in (floats, compiled)]
+        assert got[0] == got[1], k
+        reasons.append(got[0])
+        assert np.array_equal(floats.state, compiled.state, equal_nan=True), k
+        assert np.array_equal(floats.covariance, compiled.covariance, equal_nan=True), k
+        assert floats.nis == compiled.nis or (math.isnan(floats.nis) and math.isnan(compiled.nis)), k
+        assert np.array_equal(floats.innovation_sigma, compiled.innovation_sigma, equal_nan=True), k
+        assert floats.adaptation == compiled.adaptation, k
+        assert floats.estimate() == compiled.estimate(), k
+    assert {"initialised", "angle ambiguous after a gap", "filter diverged"} <= set(reasons)
+    assert reasons[600] is None and reasons[900] == "angle ambiguous after a gap"

@@ -100,7 +100,7 @@ class Controller:
             from gyropto_ros.control.predict import Planner
 
             self.planner = Planner(plan_model, executor=plan_executor)
-        self.estimator = SlipEstimator(config)
+        self.estimator = SlipEstimator(config, compiled=plan_model is not None)  # numba is there for the mode
         self.law = CouplingLaw(config)
         self.watchdog = Watchdog(config)
         self.counters = Counters()

@@ -134,11 +134,86 @@ def kalman_update(x: list, p: list, y_spin: float, y_fly: float, s_inv: tuple) -
     return x, new
 
 
-class SlipEstimator:
-    """Kalman filter on encoder angles; see the module docstring. ``step`` once per measurement."""
+def update_arrays(x, p, r, spin_axis, flywheel, use_spin, use_fly, ambiguous, out):
+    """``SlipEstimator.step`` after the prediction, on the arrays in place: the state ``x`` (5 × 1) and covariance
+    ``p`` (5 × 5) with encoder noise variance ``r``, the angles [rad] and which of them to use, ``ambiguous`` the
+    angle variance beyond which the turn is ambiguous; ``out`` gets (spin-axis and flywheel innovations in units
+    of their standard deviations, NIS). Returns 0 (updated, or predicted only), 1 (the angle ambiguous: nothing
+    computed, nothing changed) or 2 (the result not finite).
 
-    def __init__(self, config: ControllerConfig):
+    The same operations in the same order as the float path (``kalman_update`` and the lines around it in
+    ``step``), so that the results agree to every bit (tested); written for numba (``compiled_update``), where it
+    costs a few µs against the float path's ~20."""
+    if max(p[SPIN_ANGLE, SPIN_ANGLE], p[FLY_ANGLE, FLY_ANGLE]) > ambiguous:
+        return 1
+    y_spin = (spin_axis - x[SPIN_ANGLE, 0] + math.pi) % _TWO_PI - math.pi
+    y_fly = (flywheel - x[FLY_ANGLE, 0] + math.pi) % _TWO_PI - math.pi
+    s_spin, s_fly = p[SPIN_ANGLE, SPIN_ANGLE] + r, p[FLY_ANGLE, FLY_ANGLE] + r
+    s_cross = p[SPIN_ANGLE, FLY_ANGLE]
+    det = s_spin * s_fly - s_cross * s_cross
+    out[0] = abs(y_spin) / math.sqrt(s_spin)
+    out[1] = abs(y_fly) / math.sqrt(s_fly)
+    out[2] = (y_spin * y_spin * s_fly - 2.0 * y_spin * y_fly * s_cross + y_fly * y_fly * s_spin) / det
+    if use_spin or use_fly:
+        if use_spin and use_fly:
+            i_ss, i_sf, i_ff = s_fly / det, -s_cross / det, s_spin / det
+        elif use_spin:
+            i_ss, i_sf, i_ff = 1.0 / s_spin, 0.0, 0.0
+            y_fly = 0.0
+        else:
+            i_ss, i_sf, i_ff = 0.0, 0.0, 1.0 / s_fly
+            y_spin = 0.0
+        spin, fly = p[SPIN_ANGLE].copy(), p[FLY_ANGLE].copy()
+        for i in range(N_STATES):  # row i's upper triangle is still the old P's when row i is reached
+            ks = spin[i] * i_ss + fly[i] * i_sf
+            kf = spin[i] * i_sf + fly[i] * i_ff
+            x[i, 0] = x[i, 0] + ks * y_spin + kf * y_fly
+            for j in range(i, N_STATES):
+                v = p[i, j] - ks * spin[j] - kf * fly[j]
+                p[i, j] = v
+                p[j, i] = v
+    x[SPIN_ANGLE, 0] = (x[SPIN_ANGLE, 0] + math.pi) % _TWO_PI - math.pi
+    x[FLY_ANGLE, 0] = (x[FLY_ANGLE, 0] + math.pi) % _TWO_PI - math.pi
+    total_x = 0.0
+    for i in range(N_STATES):
+        total_x += x[i, 0]
+    total_p = 0.0
+    for i in range(N_STATES):
+        row = 0.0
+        for j in range(N_STATES):
+            row += p[i, j]
+        total_p += row
+    return 0 if math.isfinite(total_x + total_p) else 2
+
+
+_COMPILED = []  # the compiled update_arrays, once per process
+
+
+def compiled_update():
+    """``update_arrays`` compiled by numba (cached on disk) and called once, or None without numba."""
+    if not _COMPILED:
+        from gyropto_ros.model.integrator import HAVE_NUMBA, njit
+
+        if not HAVE_NUMBA:
+            return None
+        kernel = njit(cache=True)(update_arrays)
+        kernel(np.zeros((N_STATES, 1)), np.eye(N_STATES), 1.0, 0.0, 0.0, True, True, 1.0, np.empty(3))
+        _COMPILED.append(kernel)
+    return _COMPILED[0]
+
+
+class SlipEstimator:
+    """Kalman filter on encoder angles; see the module docstring. ``step`` once per measurement.
+
+    ``compiled``: the update after the prediction by ``update_arrays`` compiled with numba (bit for bit the float
+    path's, ~15 µs less per measurement; numba's import and the kernel's load add about half a second to the start,
+    so the controller takes it where numba is loaded anyway, with the predictive mode); without numba the float
+    path."""
+
+    def __init__(self, config: ControllerConfig, compiled: bool = False):
         self.kf = _Kalman()
+        self._kernel = compiled_update() if compiled else None
+        self._out = np.empty(3)
         self.configure(config)
         self.stamp: float | None = None
         self.nis: float = float("nan")
@@ -263,6 +338,8 @@ class SlipEstimator:
         if dt > 0.0:
             f, qd = self.transition(dt, coupling_cc)
             kf.predict(F=f, Q=qd)
+        if self._kernel is not None:
+            return self._step_compiled(stamp, spin_axis, flywheel, use)
         x, p = kf.x.ravel().tolist(), kf.P.tolist()  # floats from here on (see ``kalman_update``)
         if max(p[SPIN_ANGLE][SPIN_ANGLE], p[FLY_ANGLE][FLY_ANGLE]) > AMBIGUOUS_ANGLE_STD**2:
             if not all(use):
@@ -292,6 +369,26 @@ class SlipEstimator:
             self._initialise(stamp, spin_axis, flywheel)
             return "filter diverged"
         kf.x, kf.P = np.array(x).reshape(N_STATES, 1), np.array(p)
+        return None
+
+    def _step_compiled(self, stamp: float, spin_axis: float, flywheel: float, use: tuple[bool, bool]) -> str | None:
+        """``step`` after the prediction, by the compiled ``update_arrays`` on the filter's arrays."""
+        kf, out = self.kf, self._out
+        code = self._kernel(kf.x, kf.P, kf.r, spin_axis, flywheel, use[0], use[1], AMBIGUOUS_ANGLE_STD**2, out)
+        if code == 1:
+            if not all(use):
+                self.stamp = stamp
+                return None
+            self._initialise(stamp, spin_axis, flywheel)
+            return "angle ambiguous after a gap"
+        self.innovation_sigma = (float(out[0]), float(out[1]))
+        self.nis = float(out[2])
+        self.stamp = stamp
+        if use[0] or use[1]:
+            self._adapt(use)
+        if code == 2:
+            self._initialise(stamp, spin_axis, flywheel)
+            return "filter diverged"
         return None
 
     def _adapt(self, use: tuple[bool, bool]) -> None:
