@@ -17,9 +17,9 @@ angles and encoders that count on are handled alike; this needs the motion betwe
 predicted to better than π (a re-initialisation is forced when the predicted angle spread exceeds
 ``AMBIGUOUS_ANGLE_STD``). Slip ``ϑ̇ − θ̇`` [rad/s] and its variance follow from the state and covariance.
 
-The filter's two steps are written out here (``_Kalman.predict`` in numpy, ``kalman_update`` in floats), so
-the controller starts without importing filterpy and scipy.stats for two matrix products (the start-up
-cost: docs/benchmarks.md).
+The filter's two steps are written out here (``_Kalman.predict`` in numpy, ``kalman_update`` in floats, or
+``update_arrays`` compiled by numba, bit for bit the same, with ``compiled``), so the controller starts without
+importing filterpy and scipy.stats for two matrix products (the start-up cost: docs/benchmarks.md).
 """
 
 from __future__ import annotations
