@@ -142,8 +142,8 @@ def update_arrays(x, p, r, spin_axis, flywheel, use_spin, use_fly, ambiguous, ou
     computed, nothing changed) or 2 (the result not finite).
 
     The same operations in the same order as the float path (``kalman_update`` and the lines around it in
-    ``step``), so that the results agree to every bit (tested); written for numba (``compiled_update``), where it
-    costs a few µs against the float path's ~20."""
+    ``step``), so that the results agree to every bit (tested); written for numba (``compiled_update``): the step,
+    prediction included, then takes 12.5 µs at the median against the float path's 28 µs (docs/control.md §6)."""
     if max(p[SPIN_ANGLE, SPIN_ANGLE], p[FLY_ANGLE, FLY_ANGLE]) > ambiguous:
         return 1
     y_spin = (spin_axis - x[SPIN_ANGLE, 0] + math.pi) % _TWO_PI - math.pi
@@ -206,9 +206,9 @@ class SlipEstimator:
     """Kalman filter on encoder angles; see the module docstring. ``step`` once per measurement.
 
     ``compiled``: the update after the prediction by ``update_arrays`` compiled with numba (bit for bit the float
-    path's, ~15 µs less per measurement; numba's import and the kernel's load add about half a second to the start,
-    so the controller takes it where numba is loaded anyway, with the predictive mode); without numba the float
-    path."""
+    path's, ~16 µs less per measurement). Alone, numba's import and the kernel's first load from numba's cache take
+    0.6–0.8 s of the start; after the predictive mode's kernels about 10 ms, so the controller takes it with the
+    mode only. Without numba the float path."""
 
     def __init__(self, config: ControllerConfig, compiled: bool = False):
         self.kf = _Kalman()
