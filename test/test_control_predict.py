@@ -658,3 +658,12 @@ def test_an_executor_that_is_shut_down_leaves_the_law():
     _, law = controller_commands(None, wave=True)
     assert np.array_equal(commands, law) and core.planner.failures > 0
     assert core.planner.last_failure.startswith("not evaluated: cannot schedule new futures after")
+
+
+def test_the_controller_takes_the_compiled_estimator_update_with_the_mode_and_the_float_path_without_it():
+    """With a plan model (numba loaded for the mode) the estimator's update is the compiled one; the law alone
+    keeps the float path."""
+    pytest.importorskip("numba")
+    plant = run()[0]
+    assert Controller(plan_config(), plan_model=plant.model).estimator._kernel is not None
+    assert Controller(plan_config()).estimator._kernel is None
