@@ -331,18 +331,18 @@ def test_the_controller_gives_the_planner_its_float_fit_rates_and_ensemble_from_
     assert (core.planner.float.span, core.planner.float.method) == (5, "quartic")
 
 
-@pytest.mark.parametrize("warned_fit, span, min_time, weak", [("joint_driver_warned", 0, 20.0, 1.3),
-                                                               ("reader_driver_warned", 12, 5.0, 1.3),
-                                                               ("reader_driver_warned", 12, 5.0, 0.7),
-                                                               ("reader_driver_strong", 12, 5.0, 1.3),
-                                                               ("reader_driver_strong", 12, 5.0, 0.7)])
+@pytest.mark.parametrize("warned_fit, span, min_time, odd_gain", [("joint_driver_warned", 0, 20.0, 1.3),
+                                                                   ("reader_driver_warned", 12, 5.0, 1.3),
+                                                                   ("reader_driver_warned", 12, 5.0, 0.7),
+                                                                   ("reader_driver_strong", 12, 5.0, 1.3),
+                                                                   ("reader_driver_strong", 12, 5.0, 0.7)])
 def test_a_driver_warned_fit_fits_j1_alone_until_the_driver_gain_warning_holds(monkeypatch, warned_fit, span,
-                                                                                min_time, weak):
+                                                                                min_time, odd_gain):
     """``joint_driver_warned`` (the control's pair reads the gain) and ``reader_driver_warned`` (the reader does):
     each choice's model takes the driver's gain only while the warning holds, which the estimate of the choice
     before set, and otherwise J1 alone. ``reader_driver_strong`` takes it only while the warning holds for a gain
-    read above 1: a reading of 1.3 between 10 and 20 s switches it, one of 0.7 there does not (``weak`` is the
-    reading then, the reading 1.0 elsewhere)."""
+    read above 1: a reading of 1.3 between 10 and 20 s switches it, one of 0.7 there does not (``odd_gain`` is
+    the gain read then, 1.0 elsewhere)."""
     from gyropto_ros.control.identify_float import FloatIdentifier
 
     seen, reading = [], {"gain": 1.0}
@@ -365,20 +365,20 @@ def test_a_driver_warned_fit_fits_j1_alone_until_the_driver_gain_warning_holds(m
                       plan_model=plant.model)  # (the float's fits read the gain as patched; the reader's
     #                                             flywheel Jp, identified, is there from min_time on)
     warned = warned_fit.removesuffix("_warned").removesuffix("_strong")
-    switches = weak > 1.0 or warned_fit.endswith("_warned")
+    switches = odd_gain > 1.0 or warned_fit.endswith("_warned")
     sent = 0
     for k in range(len(t)):
-        reading["gain"] = weak if 10.0 <= t[k] < 20.0 else 1.0
+        reading["gain"] = odd_gain if 10.0 <= t[k] < 20.0 else 1.0
         sent = feed_preview(core, sent, t[k] + 12.0)
         core.on_measurement(t[k], measured(plant.model, states[k]), 0.01)
     fits = [fit for fit, _, _ in seen]
-    assert sum(before == weak for _, before, _ in seen[:-1]) > 1  # choices followed the odd reading
+    assert sum(before == odd_gain for _, before, _ in seen[:-1]) > 1  # choices followed the odd reading
     if switches:
         assert warned in fits and fits.index(warned) > 1 and fits[-1] == "inertia"
     else:
         assert set(fits) == {"inertia"}
     for (fit, gain, in_model), (_, before, _) in zip(seen[1:], seen, strict=False):
-        assert fit == (warned if switches and before == weak else "inertia")
+        assert fit == (warned if switches and before == odd_gain else "inertia")
         if fit == "inertia":
             assert in_model == 1.0
         else:  # the ratio to the law's Jp, the device file's to a few per cent here

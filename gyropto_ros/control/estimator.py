@@ -34,6 +34,7 @@ from gyropto_ros.control.config import ControllerConfig
 N_STATES = 5
 SPIN_ANGLE, SPIN_SPEED, SPIN_ACCEL, FLY_ANGLE, FLY_SPEED = range(N_STATES)
 AMBIGUOUS_ANGLE_STD = math.pi / 3  # [rad] beyond this a wrapped innovation may pick the wrong turn
+_AMBIGUOUS_VARIANCE = AMBIGUOUS_ANGLE_STD**2
 _TWO_PI = 2.0 * math.pi
 DT_RESOLUTION = 1e-6  # [s] sample intervals are discretised to the microsecond (see transition)
 CC_GRID = 1e-3  # [N m s] c_c spacing of the exact discretisations, linear in between (see transition)
@@ -146,7 +147,7 @@ def update_arrays(x, p, r, spin_axis, flywheel, use_spin, use_fly, ambiguous, ou
     prediction included, then takes 12.5 µs at the median against the float path's 28 µs (docs/control.md §6)."""
     if max(p[SPIN_ANGLE, SPIN_ANGLE], p[FLY_ANGLE, FLY_ANGLE]) > ambiguous:
         return 1
-    y_spin = (spin_axis - x[SPIN_ANGLE, 0] + math.pi) % _TWO_PI - math.pi
+    y_spin = (spin_axis - x[SPIN_ANGLE, 0] + math.pi) % _TWO_PI - math.pi  # _wrap1, written out for numba
     y_fly = (flywheel - x[FLY_ANGLE, 0] + math.pi) % _TWO_PI - math.pi
     s_spin, s_fly = p[SPIN_ANGLE, SPIN_ANGLE] + r, p[FLY_ANGLE, FLY_ANGLE] + r
     s_cross = p[SPIN_ANGLE, FLY_ANGLE]
@@ -341,12 +342,8 @@ class SlipEstimator:
         if self._kernel is not None:
             return self._step_compiled(stamp, spin_axis, flywheel, use)
         x, p = kf.x.ravel().tolist(), kf.P.tolist()  # floats from here on (see ``kalman_update``)
-        if max(p[SPIN_ANGLE][SPIN_ANGLE], p[FLY_ANGLE][FLY_ANGLE]) > AMBIGUOUS_ANGLE_STD**2:
-            if not all(use):
-                self.stamp = stamp
-                return None
-            self._initialise(stamp, spin_axis, flywheel)
-            return "angle ambiguous after a gap"
+        if max(p[SPIN_ANGLE][SPIN_ANGLE], p[FLY_ANGLE][FLY_ANGLE]) > _AMBIGUOUS_VARIANCE:
+            return self._ambiguous(stamp, spin_axis, flywheel, use)
         # the innovation wrapped to the turn nearest the prediction (encoders that wrap or count on alike)
         y_spin = _wrap1(spin_axis - x[SPIN_ANGLE])
         y_fly = _wrap1(flywheel - x[FLY_ANGLE])
@@ -371,16 +368,21 @@ class SlipEstimator:
         kf.x, kf.P = np.array(x).reshape(N_STATES, 1), np.array(p)
         return None
 
+    def _ambiguous(self, stamp: float, spin_axis: float, flywheel: float, use: tuple[bool, bool]) -> str | None:
+        """The predicted angles too uncertain for a wrapped innovation: predicted on while an encoder is left out,
+        else re-initialised from the angles."""
+        if not all(use):
+            self.stamp = stamp
+            return None
+        self._initialise(stamp, spin_axis, flywheel)
+        return "angle ambiguous after a gap"
+
     def _step_compiled(self, stamp: float, spin_axis: float, flywheel: float, use: tuple[bool, bool]) -> str | None:
         """``step`` after the prediction, by the compiled ``update_arrays`` on the filter's arrays."""
         kf, out = self.kf, self._out
-        code = self._kernel(kf.x, kf.P, kf.r, spin_axis, flywheel, use[0], use[1], AMBIGUOUS_ANGLE_STD**2, out)
+        code = self._kernel(kf.x, kf.P, kf.r, spin_axis, flywheel, use[0], use[1], _AMBIGUOUS_VARIANCE, out)
         if code == 1:
-            if not all(use):
-                self.stamp = stamp
-                return None
-            self._initialise(stamp, spin_axis, flywheel)
-            return "angle ambiguous after a gap"
+            return self._ambiguous(stamp, spin_axis, flywheel, use)
         self.innovation_sigma = (float(out[0]), float(out[1]))
         self.nis = float(out[2])
         self.stamp = stamp
