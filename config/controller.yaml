@@ -43,12 +43,13 @@
     law_identify_rate_method: central  # central differences | quartic (a Savitzky-Golay slope over the span)
     law_identify_float_window: 1.0   # [s] online identification of the float's inertia for the predictive mode's
                                      #     model (needs the wave preview); 0 = off (the device file's float)
-    law_identify_float_fit: inertia  # J1 alone | joint (J1 and the gyroscopic moment's Jp) | joint_driver
+    law_identify_float_fit: reader_driver_strong  # inertia (J1 alone), and reader_driver while the warning
+                                     #     holds with the gain read above 1; the other choices:
+                                     #     inertia | joint (J1 and the gyroscopic moment's Jp) | joint_driver
                                      #     | joint_driver_warned (joint_driver while the driver-gain warning holds)
                                      #     | reader (the J1 of the driver-gain reader's joint fit)
                                      #     | reader_driver (that J1 and the reader's driver gain in the model)
                                      #     | reader_driver_warned (reader_driver while the warning holds)
-                                     #     | reader_driver_strong (reader_driver while it holds, gain > 1)
     law_driver_gain_tolerance: 0.15  # PLACEHOLDER warn when the driver's gain estimate is off 1 by more; 0 = never.
                                      #     The batch twin's: no sound driver beyond 0.075, every 20 % one beyond
                                      #     0.15 (docs/rig.md §6); set it from the rig's own scatter

@@ -258,7 +258,7 @@ def test_the_law_s_driver_gain_reader_identifies_its_own_flywheel_with_quartic_s
     rough = noisy(stream, 0.01)
     config = load_controller_config().replace(law_identify_window=2.0)
     assert config.law_driver_gain_span == 12  # the configuration's
-    off, on = CouplingLaw(config.replace(law_driver_gain_span=0)), CouplingLaw(config)
+    off, on = CouplingLaw(config.replace(law_driver_gain_span=0, law_identify_float_fit="inertia")), CouplingLaw(config)
     for k, (stamp, positions, cc) in enumerate(rough):
         off.observe_plant(stamp, positions, cc)
         on.observe_plant(stamp, positions, cc)

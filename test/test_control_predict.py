@@ -389,9 +389,9 @@ def test_a_driver_warned_fit_fits_j1_alone_until_the_driver_gain_warning_holds(m
 def test_the_driver_gain_reader_reads_the_gain_by_its_own_pair_and_leaves_every_command_as_it_was():
     plant, _, t, states = run()
 
-    def commands(span):
-        core = Controller(plan_config().replace(law_driver_gain_span=span, law_identify_min_time=5.0),
-                          plan_model=plant.model)
+    def commands(span):  # J1 alone in the model with and without the reader (the default takes its gain when warned)
+        core = Controller(plan_config().replace(law_driver_gain_span=span, law_identify_min_time=5.0,
+                                                law_identify_float_fit="inertia"), plan_model=plant.model)
         out, gains, sent = [], [], 0
         for k in range(len(t)):
             sent = feed_preview(core, sent, t[k] + 12.0)
@@ -435,8 +435,9 @@ def test_with_the_preview_the_controller_commands_the_choices_within_its_limits(
     # the float's identification runs with the choices (the configuration's), and the diagnostics say its J1
     assert core.config.law_identify_float_window > 0.0 and core.planner.float.weight > 10.0
     assert core.law.state.terms["plan_float_inertia"] == choice.plant[2]
-    # the configuration's fit is J1 alone: the model runs the driver as told; the two Jp's ratio is reported
-    assert core.config.law_identify_float_fit == "inertia"
+    # the configuration's fit is J1 alone while the driver reads sound: the model runs the driver as told; the two
+    # Jp's ratio is reported
+    assert core.config.law_identify_float_fit == "reader_driver_strong" and not core.driver_gain_warned
     assert core.law.state.terms["plan_driver_gain"] == choice.plant[3] == 1.0
     assert core.law.state.terms["plan_driver_gain_estimate"] is core.planner.driver_gain
     config = core.config
