@@ -95,6 +95,14 @@ case "$cmd" in
     fi
     exec gyropto "$@"
     ;;
-  shell) setup; exec bash -i ;;
+  shell)
+    setup
+    # An interactive bash reads ~/.bashrc, which may put another Python first on PATH (pyenv, conda): the
+    # environment's own directories go back in front after it.
+    printf '%s\n' '[ -f ~/.bashrc ] && . ~/.bashrc' \
+      "export PATH=$(printf %q "$root/install/gyropto_ros/lib/gyropto_ros:$VIRTUAL_ENV/bin"):\"\$PATH\"" \
+      >"$stamps/shellrc"
+    exec bash --rcfile "$stamps/shellrc" -i
+    ;;
   *) sed -n '2,8p' "$0"; [ "$cmd" = help ] || exit 2 ;;
 esac

@@ -71,6 +71,23 @@ def test_the_test_command_fails_when_pytest_collects_nothing():
     assert "pytest collected no tests" in r.stderr
 
 
+def test_the_shell_puts_the_environment_s_python_first_after_the_user_s_bashrc(tmp_path):
+    """``./run.sh shell`` is an interactive bash, which reads ~/.bashrc: one that puts another Python first on PATH
+    (pyenv, conda) must not shadow the environment's."""
+    other = tmp_path / "other_bin"
+    other.mkdir()
+    (other / "python").write_text("#!/bin/sh\necho not-the-environment\n")
+    (other / "python").chmod(0o755)
+    (tmp_path / ".bashrc").write_text(f'export PATH="{other}:$PATH"\n')
+    r = subprocess.run(["./run.sh", "shell"], cwd=ROOT, input="command -v python\ncommand -v sim_node\necho $PATH\n",
+                       capture_output=True, text=True, timeout=240, env={**os.environ, "HOME": str(tmp_path)})
+    assert r.returncode == 0, (r.stdout[-2000:], r.stderr[-2000:])
+    lines = r.stdout.splitlines()
+    assert lines[0] == str(ROOT / ".venv" / "bin" / "python"), r.stdout
+    assert lines[1] == str(ROOT / "install" / "gyropto_ros" / "lib" / "gyropto_ros" / "sim_node"), r.stdout
+    assert str(other) in lines[2], r.stdout  # the user's own PATH entries stay, behind the environment's
+
+
 # ---- package.xml: every import is a dependency ------------------------------------------------------------------
 # Python packages by their rosdep keys (ros/rosdistro rosdep/python.yaml); a ROS package's key is its name.
 ROSDEP_KEYS = {"numpy": "python3-numpy", "scipy": "python3-scipy", "yaml": "python3-yaml",
