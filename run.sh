@@ -97,9 +97,9 @@ case "$cmd" in
     ;;
   shell)
     setup
-    # An interactive bash reads ~/.bashrc, which may put another Python first on PATH (pyenv, conda): the
-    # environment's own directories go back in front after it.
-    printf '%s\n' '[ -f ~/.bashrc ] && . ~/.bashrc' \
+    # An interactive bash reads /etc/bash.bashrc and ~/.bashrc, which may put another Python first on PATH (pyenv,
+    # conda): the shell reads them, then the environment's own directories go back in front.
+    printf '%s\n' '[ -f /etc/bash.bashrc ] && . /etc/bash.bashrc' '[ -f ~/.bashrc ] && . ~/.bashrc' \
       "export PATH=$(printf %q "$root/install/gyropto_ros/lib/gyropto_ros:$VIRTUAL_ENV/bin"):\"\$PATH\"" \
       >"$stamps/shellrc"
     exec bash --rcfile "$stamps/shellrc" -i
