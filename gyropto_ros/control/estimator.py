@@ -25,6 +25,7 @@ importing filterpy and scipy.stats for two matrix products (the start-up cost: d
 from __future__ import annotations
 
 import math
+from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -187,20 +188,17 @@ def update_arrays(x, p, r, spin_axis, flywheel, use_spin, use_fly, ambiguous, ou
     return 0 if math.isfinite(total_x + total_p) else 2
 
 
-_COMPILED = []  # the compiled update_arrays, once per process
-
-
+@lru_cache(maxsize=1)
 def compiled_update():
-    """``update_arrays`` compiled by numba (cached on disk) and called once, or None without numba."""
-    if not _COMPILED:
-        from gyropto_ros.model.integrator import HAVE_NUMBA, njit
+    """``update_arrays`` compiled by numba (cached on disk) and called once, or None without numba; once per
+    process."""
+    from gyropto_ros.model.integrator import HAVE_NUMBA, njit
 
-        if not HAVE_NUMBA:
-            return None
-        kernel = njit(cache=True)(update_arrays)
-        kernel(np.zeros((N_STATES, 1)), np.eye(N_STATES), 1.0, 0.0, 0.0, True, True, 1.0, np.empty(3))
-        _COMPILED.append(kernel)
-    return _COMPILED[0]
+    if not HAVE_NUMBA:
+        return None
+    kernel = njit(cache=True)(update_arrays)
+    kernel(np.zeros((N_STATES, 1)), np.eye(N_STATES), 1.0, 0.0, 0.0, True, True, 1.0, np.empty(3))
+    return kernel
 
 
 class SlipEstimator:
